@@ -26,8 +26,8 @@ pub use axis::{Axis, AxisKind};
 pub use error::DpError;
 pub use model::{Model, NoObserver, NoTerminalCost, Observer, Progress, TerminalCost};
 pub use problem::{
-    FinalConstraint, Infeasibility, InfiniteCorners, MemoryEstimate, Problem, Settings, Storage,
-    TargetBox,
+    FinalConstraint, Infeasibility, InfiniteCorners, LevelSetVariant, MemoryEstimate, Problem,
+    Settings, Storage, TargetBox, TerminalEval,
 };
 pub use solution::{FirstStep, ForwardMode, Solution, Status, Trajectory, ValueTable};
 pub use solver::{SolveReport, Solver};

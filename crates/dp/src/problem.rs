@@ -43,6 +43,41 @@ pub enum InfiniteCorners {
     Renormalise,
 }
 
+/// Where the cost-to-go of the last stage comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum TerminalEval {
+    /// The terminal cost and the final constraint are evaluated exactly at each next state of
+    /// the last stage (the default: no interpolation error at the end of the horizon).
+    #[default]
+    Exact,
+    /// DPM's way: the terminal cost (with the final constraint's infinity or penalty) is
+    /// tabulated on the final stage's grid and interpolated like every other cost-to-go. The
+    /// level-set function `I_N` is still evaluated exactly at the next state, as DPM does.
+    GridTable,
+}
+
+/// Which controls the level-set method minimises the cost-to-go over in the backward pass
+/// (the forward passes always keep the target reachable when they can).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum LevelSetVariant {
+    /// Ours (the default): only over the controls whose next state keeps the target reachable
+    /// (`I_{k+1}(x') <= 0`, the set `U^R` of Elbert et al.; DynaProg since its 2026 fix). The
+    /// stored cost-to-go is then the cost of a trajectory that can meet the constraint, so it
+    /// is never pulled down by a cheaper control that gives the target up.
+    #[default]
+    Reachable,
+    /// DPM's (`dpm.m` v1.1.2): where the target is reachable (`I_k(x) <= 0`), the minimum over
+    /// *all* controls, with DPM's `MyInf` cut; elsewhere the cost of the control that minimises
+    /// `I_{k+1}`. A next state outside the grid counts as infeasible for the cost but its level
+    /// is interpolated at the next state clamped into the grid, and a model-infeasible control
+    /// has the level `MyInf` ([`Infeasibility::Finite`]'s penalty; infinity otherwise). Gives DPM's numbers (1.39 on the two-tank
+    /// benchmark); the cost-to-go can be lower than any trajectory that meets the target,
+    /// which the value-based forward pass then corrects by restricting its controls.
+    Dpm,
+}
+
 /// What the solver keeps after the backward pass.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[non_exhaustive]
@@ -89,6 +124,15 @@ pub struct Settings {
     pub stage_zero_on_grid: bool,
     /// [`Solver::new`](crate::Solver::new) refuses to allocate more than this.
     pub max_memory_bytes: u64,
+    /// Exact (default) or DPM's tabulated terminal cost-to-go.
+    pub terminal: TerminalEval,
+    /// Our (default) or DPM's level-set minimisation.
+    pub level_set: LevelSetVariant,
+    /// How far (in state units, default `1e-9`) a final state may lie outside a hard or
+    /// level-set target and still count as inside: the one tolerance of the backward pass's
+    /// [`FinalConstraint::Hard`] terminal cost and of the forward passes' final status
+    /// ([`Status::TargetMissed`](crate::Status::TargetMissed)).
+    pub target_tolerance: f64,
 }
 
 impl Default for Settings {
@@ -103,11 +147,37 @@ impl Default for Settings {
             chunk_nodes: 64,
             stage_zero_on_grid: true,
             max_memory_bytes: 8 << 30,
+            terminal: TerminalEval::Exact,
+            level_set: LevelSetVariant::Reachable,
+            target_tolerance: 1e-9,
         }
     }
 }
 
 impl Settings {
+    /// DPM's numerical scheme (`dpm.m` v1.1.2), for reproducing its numbers: a finite `MyInf`
+    /// ([`Infeasibility::Finite`], every `Q = c + J` cut at it, infeasible pairs costing it), the
+    /// terminal cost tabulated on the final grid ([`TerminalEval::GridTable`]) and DPM's
+    /// level-set minimisation ([`LevelSetVariant::Dpm`]). Ties go to the first control in order
+    /// (first axis fastest), as in DPM; a node where every control is cut at `MyInf` keeps no
+    /// control, and [`ForwardMode::InterpolatedPolicy`](crate::ForwardMode::InterpolatedPolicy)
+    /// then uses the first control there, which is DPM's first minimum. Use it with
+    /// [`FinalConstraint::Hard`] for DPM's `none` (MyInf outside the target) or
+    /// [`FinalConstraint::LevelSet`] for its `LevelSet`, and simulate with
+    /// `InterpolatedPolicy` (`none`) or `ValueBased` (`LevelSet`), as DPM does.
+    ///
+    /// Differences that remain: DPM snaps interpolation indices at 1e-8 of a cell, this engine
+    /// at 1e-9; and a next state outside the grid is infeasible here, not clamped, in the
+    /// forward pass (it is reported as [`Status::NoFeasibleControl`](crate::Status)).
+    pub fn dpm(my_inf: f64) -> Self {
+        Self {
+            infeasibility: Infeasibility::Finite { penalty: my_inf },
+            terminal: TerminalEval::GridTable,
+            level_set: LevelSetVariant::Dpm,
+            ..Self::default()
+        }
+    }
+
     /// Checks every field.
     ///
     /// # Errors
@@ -130,6 +200,13 @@ impl Settings {
         }
         if self.max_memory_bytes == 0 {
             return Err(setting("max_memory_bytes", 0, "must be positive"));
+        }
+        if !(self.target_tolerance.is_finite() && self.target_tolerance >= 0.0) {
+            return Err(setting(
+                "target_tolerance",
+                self.target_tolerance,
+                "must be finite and non-negative",
+            ));
         }
         Ok(())
     }

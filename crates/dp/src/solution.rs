@@ -5,13 +5,10 @@ use serde::{Deserialize, Serialize};
 use crate::grid::{self, AxisLoc, Cell, Located};
 use crate::policy::NONE;
 use crate::solver::{
-    self, Best, InterpNext, StageEnv, TerminalNext, build_controls, nan_error, prepare_all,
+    self, Best, NextTables, NextValue, StageEnv, StageRun, build_controls, nan_error, prepare_all,
     target_level,
 };
 use crate::{Axis, DpError, FinalConstraint, Model, SolveReport, Solver, TerminalCost};
-
-/// Tolerance on the final level for "the target was met" (state units).
-const TARGET_TOL: f64 = 1e-9;
 
 /// How a forward simulation chooses its controls.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -27,6 +24,16 @@ pub enum ForwardMode {
     /// axes exactly). Controls, discrete or not, are never interpolated, so the applied control is
     /// always one the backward pass chose; it is re-checked for feasibility at the actual state.
     PolicyBased,
+    /// DPM's forward pass for `none` and `Line` (`UseUmap = 1`): the stored control map of the
+    /// stage is interpolated multilinearly at the actual state (clamped into the grid), so the
+    /// applied control need not lie on the control grid; the model is then prepared and stepped
+    /// at that control. Categorical control axes are never interpolated: they take the value of
+    /// the corner of largest weight (the nearest node of the cell). A corner node without a
+    /// feasible control takes the first control in finite-penalty mode (DPM's first minimum
+    /// over controls all cut at `MyInf`) and is left out, with the other weights renormalised,
+    /// with true infinity. [`Trajectory::control_index`] is `None` for such stages. The cost
+    /// is the sum of the stage costs along this simulation, as DPM reports it.
+    InterpolatedPolicy,
 }
 
 /// The outcome of a forward pass (or of the first step from a state). Not an error.
@@ -128,8 +135,9 @@ impl Trajectory {
     }
 
     /// Sum of the stage costs plus the terminal cost (for a complete trajectory).
+    /// Zero (not `-0`) for an empty trajectory.
     pub fn total_cost(&self) -> f64 {
-        self.stage_costs.iter().sum::<f64>() + self.terminal_cost
+        self.stage_costs.iter().fold(0.0, |a, &c| a + c) + self.terminal_cost
     }
 
     /// Terminal cost at the final state, with the penalty of a
@@ -158,8 +166,13 @@ impl Trajectory {
     }
 
     /// Linear index of the control applied at stage `k`.
+    /// `None` for a stage out of range or an interpolated control
+    /// ([`ForwardMode::InterpolatedPolicy`]).
     pub fn control_index(&self, k: usize) -> Option<usize> {
-        self.control_indices.get(k).map(|&c| c as usize)
+        self.control_indices
+            .get(k)
+            .filter(|&&c| c != NONE)
+            .map(|&c| c as usize)
     }
 
     /// Stage costs.
@@ -513,9 +526,13 @@ impl<'a, M: Model> Solution<'a, M> {
         self.locate_state(stage, x, &mut cell)?;
         if stage == self.horizon() {
             let f = self.terminal.terminal_cost(x);
-            return Ok(
-                solver::terminal_value(&self.solver.problem.constraint, f, x).min(self.solver.cap),
-            );
+            return Ok(solver::terminal_value(
+                &self.solver.problem.constraint,
+                self.solver.problem.settings.target_tolerance,
+                f,
+                x,
+            )
+            .min(self.solver.cap));
         }
         let n = self.solver.shape.nodes;
         let s = self.solver.slot(stage) * n;
@@ -597,7 +614,7 @@ impl<'a, M: Model> Solution<'a, M> {
         let ci = b.control as usize;
         let nu = self.solver.shape.nu;
         u.copy_from_slice(&self.solver.controls.u[ci * nu..ci * nu + nu]);
-        let cost = self.redo_step(0, x0, ci).unwrap_or(f64::INFINITY);
+        let cost = self.redo_step(0, x0, Some(ci)).unwrap_or(f64::INFINITY);
         let status = if self.solver.problem.constraint.is_level_set() && b.level > 0.0 {
             Status::TargetMissed { level: b.level }
         } else if b.value >= self.solver.cap {
@@ -718,19 +735,20 @@ impl<'a, M: Model> Solution<'a, M> {
     ) -> Result<(), DpError> {
         let start = stages.start;
         for k in stages {
-            let ci = match mode {
-                ForwardMode::ValueBased => {
-                    let b = self.value_step(k, x)?;
-                    (b.control != NONE).then_some(b.control as usize)
+            let on_grid = k >= self.solver.first_grid_stage();
+            // `None`: an interpolated control (in the forward scratch); `Some(ci)`: a grid one.
+            let choice: Option<Option<usize>> = match mode {
+                ForwardMode::PolicyBased if on_grid => self.policy_control(k, x)?.map(Some),
+                ForwardMode::InterpolatedPolicy if on_grid => {
+                    self.interpolated_control(k, x)?.then_some(None)
                 }
-                // Stage 0 has no stored policy without the grid pass: re-optimise it.
-                ForwardMode::PolicyBased if k < self.solver.first_grid_stage() => {
+                // Value-based, and stage 0 without the grid pass (no stored policy).
+                _ => {
                     let b = self.value_step(k, x)?;
-                    (b.control != NONE).then_some(b.control as usize)
+                    (b.control != NONE).then_some(Some(b.control as usize))
                 }
-                ForwardMode::PolicyBased => self.policy_control(k, x)?,
             };
-            let Some(ci) = ci else {
+            let Some(ci) = choice else {
                 // Nothing feasible from the very state the pass started at is the initial
                 // state's infeasibility, whether or not its cost-to-go was tabulated.
                 traj.status = if k == start {
@@ -761,9 +779,13 @@ impl<'a, M: Model> Solution<'a, M> {
                     }
                 }
             }
-            let u = &self.solver.controls.u[ci * nu..ci * nu + nu];
+            let s = &*self.solver;
+            let (u, data) = match ci {
+                Some(ci) => (&s.controls.u[ci * nu..ci * nu + nu], &s.controls.data[ci]),
+                None => (&s.fwd_u[..], &s.fwd_data),
+            };
             traj.controls.extend_from_slice(u);
-            traj.control_indices.push(ci as u32);
+            traj.control_indices.push(ci.map_or(NONE, |ci| ci as u32));
             traj.stage_costs.push(cost);
             let ns = traj.ns;
             let at = traj.signals.len();
@@ -773,7 +795,7 @@ impl<'a, M: Model> Solution<'a, M> {
                 x,
                 u,
                 &self.inputs[k],
-                &self.solver.controls.data[ci],
+                data,
                 &mut traj.signals[at..at + ns],
             );
             traj.states.extend_from_slice(xn);
@@ -799,7 +821,7 @@ impl<'a, M: Model> Solution<'a, M> {
         if let Some(t) = c.target() {
             traj.final_level = t.level(xn);
             if matches!(c, FinalConstraint::Hard(_) | FinalConstraint::LevelSet(_))
-                && traj.final_level > TARGET_TOL
+                && traj.final_level > self.solver.problem.settings.target_tolerance
             {
                 traj.status = Status::TargetMissed {
                     level: traj.final_level,
@@ -819,30 +841,38 @@ impl<'a, M: Model> Solution<'a, M> {
             .map(|d| Status::Infeasible { stage: d })
     }
 
+    /// Makes the control table hold stage `k`'s grid. If it does not already, it is rebuilt and,
+    /// with `all`, every control is prepared; otherwise no control's data counts as prepared.
+    /// Returns whether every control's data is that of stage `k`.
+    fn stage_controls(&mut self, k: usize, all: bool) -> Result<bool, DpError> {
+        let s = &mut *self.solver;
+        if s.controls.prepared == Some(k) {
+            return Ok(true);
+        }
+        let input = &self.inputs[k];
+        build_controls(
+            &s.problem.controls,
+            &s.shape,
+            &mut s.controls,
+            self.model,
+            k,
+            input,
+        )?;
+        if all {
+            let nu = s.shape.nu;
+            prepare_all(&mut s.controls, self.model, k, input, nu, false, None);
+            s.controls.prepared = Some(k);
+        } else {
+            s.controls.prepared = None;
+        }
+        Ok(all)
+    }
+
     /// Re-minimises stage `k` at the exact state `x`.
     fn value_step(&mut self, k: usize, x: &[f64]) -> Result<Best, DpError> {
+        self.stage_controls(k, true)?;
         let s = &mut *self.solver;
         let input = &self.inputs[k];
-        if s.controls.prepared != Some(k) {
-            build_controls(
-                &s.problem.controls,
-                &s.shape,
-                &mut s.controls,
-                self.model,
-                k,
-                input,
-            )?;
-            prepare_all(
-                &mut s.controls,
-                self.model,
-                k,
-                input,
-                s.shape.nu,
-                false,
-                None,
-            );
-            s.controls.prepared = Some(k);
-        }
         let (locs, coords) = s.grids.stage(&s.shape, k);
         let (next_locs, next_coords) = s.grids.stage(&s.shape, k + 1);
         let env = StageEnv {
@@ -856,81 +886,32 @@ impl<'a, M: Model> Solution<'a, M> {
             data: &s.controls.data,
             feasible: &s.controls.feasible,
             cap: s.cap,
+            dpm_level_set: false,
         };
-        let level_set = s.problem.constraint.is_level_set();
         let mut nan = None;
-        let sc = &mut s.fwd;
         let h = s.report.horizon;
-        let b = if k + 1 == h {
-            let next = TerminalNext {
-                locs: next_locs,
-                coords: next_coords,
-                terminal: self.terminal,
-                constraint: &s.problem.constraint,
-                cap: s.cap,
-            };
-            if level_set {
-                solver::best_control::<M, _, true>(
-                    &env,
-                    &next,
-                    x,
-                    &mut sc.xn,
-                    &mut sc.cell,
-                    &mut nan,
-                    usize::MAX,
-                )
+        let n = s.shape.nodes;
+        let at = s.slot(k + 1) * n;
+        let sc = &mut s.fwd;
+        let next = NextTables {
+            locs: next_locs,
+            coords: next_coords,
+            v: &s.tables.values[at..at + n],
+            l: if s.problem.constraint.is_level_set() {
+                &s.tables.levels[at..at + n]
             } else {
-                solver::best_control::<M, _, false>(
-                    &env,
-                    &next,
-                    x,
-                    &mut sc.xn,
-                    &mut sc.cell,
-                    &mut nan,
-                    usize::MAX,
-                )
-            }
-        } else {
-            let n = s.shape.nodes;
-            let at = match s.problem.settings.storage {
-                crate::Storage::Full => (k + 1) * n,
-                crate::Storage::PolicyOnly => ((k + 1) % 2) * n,
-            };
-            let next = InterpNext {
-                locs: next_locs,
-                coords: next_coords,
-                v: &s.tables.values[at..at + n],
-                l: if level_set {
-                    &s.tables.levels[at..at + n]
-                } else {
-                    &[]
-                },
-                small: s.shape.continuous <= 2,
-                renormalise: s.problem.settings.infinite_corners
-                    == crate::InfiniteCorners::Renormalise,
-            };
-            if level_set {
-                solver::best_control::<M, _, true>(
-                    &env,
-                    &next,
-                    x,
-                    &mut sc.xn,
-                    &mut sc.cell,
-                    &mut nan,
-                    usize::MAX,
-                )
-            } else {
-                solver::best_control::<M, _, false>(
-                    &env,
-                    &next,
-                    x,
-                    &mut sc.xn,
-                    &mut sc.cell,
-                    &mut nan,
-                    usize::MAX,
-                )
-            }
+                &[]
+            },
+            last: k + 1 == h,
+            terminal: self.terminal,
         };
+        let point = Point {
+            x,
+            xn: &mut sc.xn,
+            cell: &mut sc.cell,
+            nan: &mut nan,
+        };
+        let b = solver::dispatch(&s.problem, &s.shape, &env, &next, point);
         if let Some(nan) = nan {
             return Err(match nan_error(&s.problem.states, k, nan) {
                 DpError::ModelNan {
@@ -961,21 +942,13 @@ impl<'a, M: Model> Solution<'a, M> {
         let Some(ci) = s.tables.policy.get(k, s.shape.nodes, node) else {
             return Ok(None);
         };
-        let input = &self.inputs[k];
-        if s.controls.prepared == Some(k) {
+        if self.stage_controls(k, false)? {
             // Everything of this stage is prepared already (stage 0 after the backward pass).
-            return Ok(s.controls.ok[ci].then_some(ci));
+            return Ok(self.solver.controls.ok[ci].then_some(ci));
         }
-        build_controls(
-            &s.problem.controls,
-            &s.shape,
-            &mut s.controls,
-            self.model,
-            k,
-            input,
-        )?;
-        // Only this control's data is fresh now.
-        s.controls.prepared = None;
+        // Only this control's data is made fresh.
+        let s = &mut *self.solver;
+        let input = &self.inputs[k];
         let nu = s.shape.nu;
         let ok = self.model.prepare(
             k,
@@ -986,19 +959,108 @@ impl<'a, M: Model> Solution<'a, M> {
         Ok(ok.then_some(ci))
     }
 
-    /// Steps the model at `(x, control ci)` of stage `k` (controls and data already prepared);
-    /// leaves the next state in the forward scratch.
-    fn redo_step(&mut self, k: usize, x: &[f64], ci: usize) -> Option<f64> {
+    /// Steps the model at `(x, control ci)` of stage `k` (controls and data already prepared;
+    /// `None`: the interpolated control of the forward scratch); leaves the next state in the
+    /// forward scratch.
+    fn redo_step(&mut self, k: usize, x: &[f64], ci: Option<usize>) -> Option<f64> {
         let s = &mut *self.solver;
         let nu = s.shape.nu;
-        let cost = self.model.step(
-            k,
-            x,
-            &s.controls.u[ci * nu..ci * nu + nu],
-            &self.inputs[k],
-            &s.controls.data[ci],
-            &mut s.fwd.xn,
-        )?;
+        let (u, data) = match ci {
+            Some(ci) => (&s.controls.u[ci * nu..ci * nu + nu], &s.controls.data[ci]),
+            None => (&s.fwd_u[..], &s.fwd_data),
+        };
+        let cost = self
+            .model
+            .step(k, x, u, &self.inputs[k], data, &mut s.fwd.xn)?;
         (cost < f64::INFINITY && cost > f64::NEG_INFINITY).then_some(cost)
+    }
+
+    /// DPM's interpolated control map of stage `k` at `x` (clamped into the grid), written into
+    /// the forward scratch and prepared there; `false` if no corner has a control or the model
+    /// rules the interpolated control out.
+    fn interpolated_control(&mut self, k: usize, x: &[f64]) -> Result<bool, DpError> {
+        self.stage_controls(k, false)?;
+        let s = &mut *self.solver;
+        let input = &self.inputs[k];
+        let (locs, coords) = s.grids.stage(&s.shape, k);
+        s.fwd_xc.copy_from_slice(x);
+        solver::clamp_into(locs, &mut s.fwd_xc);
+        let cell = &mut s.fwd.cell;
+        if grid::locate(locs, coords, &s.fwd_xc, cell) != Located::Inside {
+            return Ok(false);
+        }
+        let nodes = s.shape.nodes;
+        let nu = s.shape.nu;
+        let finite = s.cap < f64::INFINITY;
+        let policy = &s.tables.policy;
+        let cell = &*cell;
+        // A corner's weight and control: the stored one, or DPM's first control at a node
+        // where every control is cut at MyInf.
+        let corner = |mask: usize| -> (f64, Option<usize>) {
+            let mut w = 1.0;
+            let mut idx = cell.base;
+            for d in 0..cell.m {
+                if mask >> d & 1 == 1 {
+                    w *= cell.frac[d];
+                    idx += cell.stride[d];
+                } else {
+                    w *= 1.0 - cell.frac[d];
+                }
+            }
+            let ci = policy.get(k, nodes, idx).or(finite.then_some(0));
+            (w, ci)
+        };
+        let mut wsum = 0.0;
+        let mut nearest: Option<(f64, usize)> = None;
+        s.fwd_u.fill(0.0);
+        for mask in 0..(1usize << cell.m) {
+            let (w, Some(ci)) = corner(mask) else {
+                continue;
+            };
+            wsum += w;
+            if nearest.is_none_or(|(wb, _)| w > wb) {
+                nearest = Some((w, ci));
+            }
+            for (acc, &uj) in s.fwd_u.iter_mut().zip(&s.controls.u[ci * nu..ci * nu + nu]) {
+                *acc += w * uj;
+            }
+        }
+        let Some((_, near)) = nearest else {
+            return Ok(false);
+        };
+        if wsum.is_nan() || wsum <= 0.0 {
+            return Ok(false);
+        }
+        for (j, a) in s.problem.controls.iter().enumerate() {
+            s.fwd_u[j] = if a.is_categorical() {
+                s.controls.u[near * nu + j]
+            } else {
+                s.fwd_u[j] / wsum
+            };
+        }
+        Ok(self.model.prepare(k, &s.fwd_u, input, &mut s.fwd_data))
+    }
+}
+
+/// The minimisation at one exact state (a value-based forward step).
+struct Point<'p> {
+    x: &'p [f64],
+    xn: &'p mut [f64],
+    cell: &'p mut Cell,
+    nan: &'p mut Option<solver::NanInfo>,
+}
+
+impl<M: Model> StageRun<M> for Point<'_> {
+    type Out = Best;
+    fn run<N: NextValue, const LS: bool>(self, env: &StageEnv<'_, M>, next: &N) -> Best {
+        solver::best_control::<M, N, LS>(
+            env,
+            next,
+            self.x,
+            self.xn,
+            self.cell,
+            self.nan,
+            usize::MAX,
+        )
     }
 }

@@ -8,8 +8,9 @@ use crate::grid::{self, AxisLoc, Cell, Located};
 use crate::policy::{NONE, PolicyStore};
 use crate::problem::MAX_INDEX;
 use crate::{
-    Axis, DpError, FinalConstraint, Infeasibility, InfiniteCorners, MemoryEstimate, Model,
-    NoObserver, Observer, Problem, Progress, Solution, Storage, TerminalCost,
+    Axis, DpError, FinalConstraint, Infeasibility, InfiniteCorners, LevelSetVariant,
+    MemoryEstimate, Model, NoObserver, Observer, Problem, Progress, Solution, Storage,
+    TerminalCost, TerminalEval,
 };
 
 /// Dimensions derived once from the problem.
@@ -168,7 +169,16 @@ pub struct SolveReport {
     pub renormalised: u64,
     /// Bytes the solver holds.
     pub memory_bytes: u64,
+    /// A remedy, when the settings explain a failure: a [`SolveReport::dead_stage`] under a
+    /// [`FinalConstraint::Hard`] target with true infinity names the level set.
+    pub hint: Option<&'static str>,
 }
+
+/// The remedy for a hard target that nothing can reach on the grid.
+const HARD_TARGET_HINT: &str = "no state can reach the hard final target on this grid: with true \
+    infinity an interpolation touching an infeasible node is infeasible, so the reachable set \
+    erodes by up to a cell per stage where the state moves less than a cell; use \
+    FinalConstraint::LevelSet for the target (or a finite penalty, Settings::dpm)";
 
 /// A reusable DP workspace for one problem shape and model type.
 ///
@@ -184,6 +194,11 @@ pub struct Solver<M: Model> {
     pub(crate) tables: Tables,
     pub(crate) chunks: Vec<Scratch>,
     pub(crate) fwd: Scratch,
+    /// The interpolated control of a forward step and its state, clamped into the grid.
+    pub(crate) fwd_u: Vec<f64>,
+    pub(crate) fwd_xc: Vec<f64>,
+    /// The model's stage data for an interpolated (off-grid) control.
+    pub(crate) fwd_data: M::StageData,
     pool: Option<rayon::ThreadPool>,
     pub(crate) report: SolveReport,
     /// The value substituted for an infinite cost-to-go: `inf` or the finite penalty.
@@ -283,6 +298,7 @@ impl<M: Model> Solver<M> {
             Infeasibility::Finite { penalty } => penalty,
         };
         let fwd = Scratch::new(shape.nx);
+        let (fwd_u, fwd_xc) = (vec![0.0; shape.nu], vec![0.0; shape.nx]);
         Ok(Self {
             report: SolveReport {
                 memory_bytes: est.total_bytes,
@@ -296,6 +312,9 @@ impl<M: Model> Solver<M> {
             tables,
             chunks,
             fwd,
+            fwd_u,
+            fwd_xc,
+            fwd_data: M::StageData::default(),
             pool,
             cap,
         })
@@ -482,6 +501,11 @@ impl<M: Model> Solver<M> {
             };
             if self.tables.stage_policy.iter().all(|&c| c == NONE) {
                 self.report.dead_stage = Some(k);
+                if matches!(self.problem.constraint, FinalConstraint::Hard(_))
+                    && self.cap == f64::INFINITY
+                {
+                    self.report.hint = Some(HARD_TARGET_HINT);
+                }
                 self.fill_dead(k);
                 break;
             }
@@ -569,8 +593,13 @@ impl<M: Model> Solver<M> {
             if is_bad(f) {
                 return Err(DpError::TerminalNan { node, value: f });
             }
-            self.tables.values[s + node] =
-                terminal_value(&self.problem.constraint, f, x).min(self.cap);
+            self.tables.values[s + node] = terminal_value(
+                &self.problem.constraint,
+                self.problem.settings.target_tolerance,
+                f,
+                x,
+            )
+            .min(self.cap);
             if level_set {
                 self.tables.levels[s + node] = target_level(&self.problem.constraint, x);
             }
@@ -605,6 +634,7 @@ impl<M: Model> Solver<M> {
             data: &self.controls.data,
             feasible: &self.controls.feasible,
             cap: self.cap,
+            dpm_level_set: self.problem.settings.level_set == LevelSetVariant::Dpm,
         };
         let (cur_v, next_v) = split_slots(&mut self.tables.values, storage, k, nodes);
         let (cur_l, next_l): (&mut [f64], &[f64]) = if level_set {
@@ -621,34 +651,15 @@ impl<M: Model> Solver<M> {
             parallel,
             pool: self.pool.as_ref(),
         };
-        if k + 1 == h {
-            let next = TerminalNext {
-                locs: next_locs,
-                coords: next_coords,
-                terminal,
-                constraint: &self.problem.constraint,
-                cap: self.cap,
-            };
-            if level_set {
-                job.run::<M, _, true>(&env, &next);
-            } else {
-                job.run::<M, _, false>(&env, &next);
-            }
-        } else {
-            let next = InterpNext {
-                locs: next_locs,
-                coords: next_coords,
-                v: next_v,
-                l: next_l,
-                small: self.shape.continuous <= 2,
-                renormalise: self.problem.settings.infinite_corners == InfiniteCorners::Renormalise,
-            };
-            if level_set {
-                job.run::<M, _, true>(&env, &next);
-            } else {
-                job.run::<M, _, false>(&env, &next);
-            }
-        }
+        let next = NextTables {
+            locs: next_locs,
+            coords: next_coords,
+            v: next_v,
+            l: next_l,
+            last: k + 1 == h,
+            terminal,
+        };
+        dispatch(&self.problem, &self.shape, &env, &next, job);
     }
 }
 
@@ -690,11 +701,11 @@ pub(crate) fn nan_error(states: &[Axis], stage: usize, nan: NanInfo) -> DpError 
 }
 
 /// `F(x)` combined with the final constraint (before capping).
-pub(crate) fn terminal_value(c: &FinalConstraint, f: f64, x: &[f64]) -> f64 {
+pub(crate) fn terminal_value(c: &FinalConstraint, tol: f64, f: f64, x: &[f64]) -> f64 {
     match c {
         FinalConstraint::None | FinalConstraint::LevelSet(_) => f,
         FinalConstraint::Hard(t) => {
-            if t.level(x) <= 0.0 {
+            if t.level(x) <= tol {
                 f
             } else {
                 f64::INFINITY
@@ -838,6 +849,77 @@ pub(crate) struct StageEnv<'a, M: Model> {
     pub(crate) data: &'a [M::StageData],
     pub(crate) feasible: &'a [u32],
     pub(crate) cap: f64,
+    /// [`LevelSetVariant::Dpm`] in a backward pass (forward passes always restrict to `U^R`).
+    pub(crate) dpm_level_set: bool,
+}
+
+/// One use of a stage's minimisation: the backward pass over all nodes of the stage, or a
+/// forward step at one exact state. [`dispatch`] hands it the right next-stage evaluator.
+pub(crate) trait StageRun<M: Model> {
+    /// What the run produces.
+    type Out;
+    /// Runs with the next stage evaluated by `next` (the level-set variant if `LS`).
+    fn run<N: NextValue, const LS: bool>(self, env: &StageEnv<'_, M>, next: &N) -> Self::Out;
+}
+
+/// The stored tables of stage `k + 1` (or the terminal ones) a stage minimises against.
+pub(crate) struct NextTables<'a> {
+    pub(crate) locs: &'a [AxisLoc],
+    pub(crate) coords: &'a [f64],
+    pub(crate) v: &'a [f64],
+    pub(crate) l: &'a [f64],
+    /// Stage `k` is the last of the solve: `k + 1` is the final stage.
+    pub(crate) last: bool,
+    pub(crate) terminal: &'a dyn TerminalCost,
+}
+
+/// The one place where the final-constraint method and the terminal evaluation pick the
+/// next-stage evaluator of a stage, for the backward pass and the value-based forward pass.
+pub(crate) fn dispatch<M: Model, R: StageRun<M>>(
+    problem: &Problem,
+    shape: &Shape,
+    env: &StageEnv<'_, M>,
+    t: &NextTables<'_>,
+    run: R,
+) -> R::Out {
+    let level_set = problem.constraint.is_level_set();
+    if t.last && problem.settings.terminal == TerminalEval::Exact {
+        let next = TerminalNext {
+            locs: t.locs,
+            coords: t.coords,
+            terminal: t.terminal,
+            constraint: &problem.constraint,
+            cap: env.cap,
+            tol: problem.settings.target_tolerance,
+        };
+        run_with(level_set, run, env, &next)
+    } else {
+        let next = InterpNext {
+            locs: t.locs,
+            coords: t.coords,
+            v: t.v,
+            l: t.l,
+            small: shape.continuous <= 2,
+            renormalise: problem.settings.infinite_corners == InfiniteCorners::Renormalise,
+            exact_level: t.last.then_some(&problem.constraint),
+        };
+        run_with(level_set, run, env, &next)
+    }
+}
+
+/// Runs `run` monomorphised for the level set or not.
+#[inline(always)]
+fn run_with<M: Model, R: StageRun<M>, N: NextValue>(
+    level_set: bool,
+    run: R,
+    env: &StageEnv<'_, M>,
+    next: &N,
+) -> R::Out {
+    if level_set {
+        run.run::<N, true>(env, next)
+    } else {
+        run.run::<N, false>(env, next)
+    }
 }
 
 /// The cost-to-go (and level) at a next state.
@@ -850,6 +932,20 @@ pub(crate) enum Next {
 /// How the next stage's cost-to-go is evaluated.
 pub(crate) trait NextValue: Sync {
     fn eval<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next;
+    /// DPM's level-set lookup of a next state outside the grid: the level at `xn` clamped into
+    /// the grid (exactly at `xn` on the final stage), and the cost-to-go there. Clamps `xn`.
+    fn eval_clamped(&self, xn: &mut [f64], cell: &mut Cell) -> Option<(f64, f64)>;
+}
+
+/// Clamps the continuous coordinates of `xn` into the stage's grid box; `false` if a
+/// categorical one is not a category (then nothing can be interpolated).
+pub(crate) fn clamp_into(locs: &[AxisLoc], xn: &mut [f64]) -> bool {
+    for (l, x) in locs.iter().zip(xn.iter_mut()) {
+        if matches!(l.kind, grid::LocKind::Uniform | grid::LocKind::Grid) {
+            *x = x.clamp(l.lo, l.hi);
+        }
+    }
+    true
 }
 
 /// Interpolation in the stored tables of stage `k + 1`.
@@ -862,6 +958,21 @@ pub(crate) struct InterpNext<'a> {
     pub(crate) small: bool,
     /// [`InfiniteCorners::Renormalise`](crate::InfiniteCorners::Renormalise).
     pub(crate) renormalise: bool,
+    /// The final stage with [`TerminalEval::GridTable`]: the level is the target's, exactly.
+    pub(crate) exact_level: Option<&'a FinalConstraint>,
+}
+
+impl InterpNext<'_> {
+    #[inline(always)]
+    fn level<const LS: bool>(&self, xn: &[f64], interp: impl FnOnce(&[f64]) -> f64) -> f64 {
+        if !LS {
+            return 0.0;
+        }
+        match self.exact_level {
+            Some(c) => target_level(c, xn),
+            None => interp(self.l),
+        }
+    }
 }
 
 impl NextValue for InterpNext<'_> {
@@ -871,17 +982,11 @@ impl NextValue for InterpNext<'_> {
             return match grid::locate_small(self.locs, self.coords, xn) {
                 Ok(c) => {
                     let mut v = grid::interp_small(self.v, &c);
-                    let mut l = if LS {
-                        grid::interp_small(self.l, &c)
-                    } else {
-                        0.0
-                    };
+                    let mut l = self.level::<LS>(xn, |t| grid::interp_small(t, &c));
                     // The rare path: only queries touching an infeasible corner get here.
                     if self.renormalise && (v == f64::INFINITY || l == f64::INFINITY) {
                         v = c.interp_finite(self.v);
-                        if LS {
-                            l = c.interp_finite(self.l);
-                        }
+                        l = self.level::<LS>(xn, |t| c.interp_finite(t));
                         cell.renormalised += 1;
                     }
                     Next::Value(v, l)
@@ -893,12 +998,10 @@ impl NextValue for InterpNext<'_> {
         match grid::locate(self.locs, self.coords, xn, cell) {
             Located::Inside => {
                 let mut v = grid::interp(self.v, cell);
-                let mut l = if LS { grid::interp(self.l, cell) } else { 0.0 };
+                let mut l = self.level::<LS>(xn, |t| grid::interp(t, cell));
                 if self.renormalise && (v == f64::INFINITY || l == f64::INFINITY) {
                     v = cell.interp_finite(self.v);
-                    if LS {
-                        l = cell.interp_finite(self.l);
-                    }
+                    l = self.level::<LS>(xn, |t| cell.interp_finite(t));
                     cell.renormalised += 1;
                 }
                 Next::Value(v, l)
@@ -906,6 +1009,18 @@ impl NextValue for InterpNext<'_> {
             Located::Outside(_) => Next::Outside,
             Located::Nan(j) => Next::Nan(NanOutput::State(j), f64::NAN),
         }
+    }
+
+    fn eval_clamped(&self, xn: &mut [f64], cell: &mut Cell) -> Option<(f64, f64)> {
+        let exact = self.exact_level.map(|c| target_level(c, xn));
+        if !clamp_into(self.locs, xn)
+            || grid::locate(self.locs, self.coords, xn, cell) != Located::Inside
+        {
+            return None;
+        }
+        let v = grid::interp(self.v, cell);
+        let l = exact.unwrap_or_else(|| grid::interp(self.l, cell));
+        Some((v, l))
     }
 }
 
@@ -917,6 +1032,8 @@ pub(crate) struct TerminalNext<'a> {
     pub(crate) terminal: &'a dyn TerminalCost,
     pub(crate) constraint: &'a FinalConstraint,
     pub(crate) cap: f64,
+    /// [`Settings::target_tolerance`](crate::Settings::target_tolerance).
+    pub(crate) tol: f64,
 }
 
 impl NextValue for TerminalNext<'_> {
@@ -928,7 +1045,7 @@ impl NextValue for TerminalNext<'_> {
                 if is_bad(f) {
                     return Next::Nan(NanOutput::Terminal, f);
                 }
-                let v = terminal_value(self.constraint, f, xn).min(self.cap);
+                let v = terminal_value(self.constraint, self.tol, f, xn).min(self.cap);
                 let l = if LS {
                     target_level(self.constraint, xn)
                 } else {
@@ -939,6 +1056,11 @@ impl NextValue for TerminalNext<'_> {
             Located::Outside(_) => Next::Outside,
             Located::Nan(j) => Next::Nan(NanOutput::State(j), f64::NAN),
         }
+    }
+
+    fn eval_clamped(&self, xn: &mut [f64], _cell: &mut Cell) -> Option<(f64, f64)> {
+        // Off the final grid there is no terminal cost: only the level, exactly.
+        Some((self.cap, target_level(self.constraint, xn)))
     }
 }
 
@@ -963,7 +1085,8 @@ pub(crate) fn best_control<M: Model, N: NextValue, const LS: bool>(
     node: usize,
 ) -> Best {
     let nu = env.nu;
-    let mut best = if LS { f64::INFINITY } else { env.cap };
+    let dpm = LS && env.dpm_level_set;
+    let mut best = if LS && !dpm { f64::INFINITY } else { env.cap };
     let mut arg = NONE;
     let mut min_l = f64::INFINITY;
     let mut arg_l = NONE;
@@ -971,22 +1094,39 @@ pub(crate) fn best_control<M: Model, N: NextValue, const LS: bool>(
     for &c in env.feasible {
         let ci = c as usize;
         let u = &env.u[ci * nu..ci * nu + nu];
-        let Some(cost) = env
+        let cost = env
             .model
-            .step(env.stage, x, u, env.input, &env.data[ci], xn)
-        else {
-            continue;
+            .step(env.stage, x, u, env.input, &env.data[ci], xn);
+        let cost = match cost {
+            Some(cost) if is_bad(cost) => {
+                record_nan(nan, node, ci, NanOutput::Cost, cost);
+                continue;
+            }
+            Some(cost) if cost < f64::INFINITY => cost,
+            _ => {
+                // DPM: a model-infeasible control has the level MyInf.
+                if dpm && env.cap < min_l {
+                    min_l = env.cap;
+                    arg_l = c;
+                    val_l = env.cap;
+                }
+                continue;
+            }
         };
-        if is_bad(cost) {
-            record_nan(nan, node, ci, NanOutput::Cost, cost);
-            continue;
-        }
-        if cost == f64::INFINITY {
-            continue;
-        }
         let (vn, ln) = match next.eval::<LS>(xn, cell) {
             Next::Value(v, l) => (v, l),
-            Next::Outside => continue,
+            Next::Outside => {
+                // DPM: infeasible for the cost, but its level is looked up clamped.
+                if dpm
+                    && let Some((v, l)) = next.eval_clamped(xn, cell)
+                    && l < min_l
+                {
+                    min_l = l;
+                    arg_l = c;
+                    val_l = env.cap + v;
+                }
+                continue;
+            }
             Next::Nan(o, value) => {
                 let value = match o {
                     NanOutput::State(j) => xn.get(j).copied().unwrap_or(value),
@@ -997,7 +1137,19 @@ pub(crate) fn best_control<M: Model, N: NextValue, const LS: bool>(
             }
         };
         let total = cost + vn;
-        if LS {
+        if dpm {
+            // DPM: the minimum over all controls of Q cut at MyInf, first minimum on ties.
+            let q = total.min(env.cap);
+            if q < best {
+                best = q;
+                arg = c;
+            }
+            if ln < min_l {
+                min_l = ln;
+                arg_l = c;
+                val_l = total;
+            }
+        } else if LS {
             if total == f64::INFINITY {
                 continue;
             }
@@ -1015,7 +1167,18 @@ pub(crate) fn best_control<M: Model, N: NextValue, const LS: bool>(
             arg = c;
         }
     }
-    if LS {
+    if dpm {
+        // Where the target is out of reach, the (uncut) cost of the control closest to it.
+        if min_l > 0.0 && arg_l != NONE {
+            best = val_l;
+            arg = arg_l;
+        }
+        Best {
+            value: best,
+            level: min_l,
+            control: arg,
+        }
+    } else if LS {
         if arg == NONE && arg_l != NONE {
             best = val_l;
             arg = arg_l;
@@ -1078,8 +1241,9 @@ struct Job<'a> {
     pool: Option<&'a rayon::ThreadPool>,
 }
 
-impl Job<'_> {
-    fn run<M: Model, N: NextValue, const LS: bool>(self, env: &StageEnv<'_, M>, next: &N) {
+impl<M: Model> StageRun<M> for Job<'_> {
+    type Out = ();
+    fn run<N: NextValue, const LS: bool>(self, env: &StageEnv<'_, M>, next: &N) {
         let chunk = self.chunk;
         let body = |(ci, (((v, l), p), sc)): ChunkItem<'_>| {
             let first = ci * chunk;
