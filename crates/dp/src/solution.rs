@@ -440,6 +440,30 @@ impl<'a, M: Model> Solution<'a, M> {
         Ok(self.solver.tables.policy.get(stage, n, node))
     }
 
+    /// The control values the stored policy chose at `(stage, node)`, on that stage's control
+    /// grid (after [`Model::control_bounds`], so they can differ from stage to stage), written
+    /// into `u`; returns the control index as [`Solution::policy`] does, `None` (and `u`
+    /// untouched) where nothing is feasible.
+    ///
+    /// # Errors
+    /// As [`Solution::policy`], [`DpError::DimensionMismatch`] for a wrong `u` length, and an
+    /// error of the model's control bounds.
+    pub fn policy_values(
+        &mut self,
+        stage: usize,
+        node: usize,
+        u: &mut [f64],
+    ) -> Result<Option<usize>, DpError> {
+        let nu = self.solver.shape.nu;
+        self.check_len("control output", u.len(), nu)?;
+        let Some(ci) = self.policy(stage, node)? else {
+            return Ok(None);
+        };
+        self.stage_controls(stage, false)?;
+        u.copy_from_slice(&self.solver.controls.u[ci * nu..ci * nu + nu]);
+        Ok(Some(ci))
+    }
+
     /// The grid points of state axis `axis` at `stage` (after the model's stage bounds).
     ///
     /// # Errors
@@ -738,7 +762,7 @@ impl<'a, M: Model> Solution<'a, M> {
             let on_grid = k >= self.solver.first_grid_stage();
             // `None`: an interpolated control (in the forward scratch); `Some(ci)`: a grid one.
             let choice: Option<Option<usize>> = match mode {
-                ForwardMode::PolicyBased if on_grid => self.policy_control(k, x)?.map(Some),
+                ForwardMode::PolicyBased if on_grid => self.nearest_policy_control(k, x)?.map(Some),
                 ForwardMode::InterpolatedPolicy if on_grid => {
                     self.interpolated_control(k, x)?.then_some(None)
                 }
@@ -933,7 +957,7 @@ impl<'a, M: Model> Solution<'a, M> {
     }
 
     /// The stored control at the node nearest to `x`, prepared at stage `k`.
-    fn policy_control(&mut self, k: usize, x: &[f64]) -> Result<Option<usize>, DpError> {
+    fn nearest_policy_control(&mut self, k: usize, x: &[f64]) -> Result<Option<usize>, DpError> {
         let s = &mut *self.solver;
         let (locs, coords) = s.grids.stage(&s.shape, k);
         let Some(node) = grid::nearest_node(locs, coords, x) else {

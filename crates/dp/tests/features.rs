@@ -133,6 +133,32 @@ fn per_stage_state_and_control_bounds() {
 }
 
 #[test]
+fn policy_values_follow_the_stage_control_grid() {
+    let problem = Problem::new(
+        vec![Axis::uniform("x", 0.0, 4.0, 9).unwrap()],
+        vec![Axis::uniform("u", 0.0, 1.0, 5).unwrap()],
+    )
+    .unwrap();
+    let mut solver = Solver::<Moving>::new(problem, 4).unwrap();
+    let inputs = [2.0, 1.0, 2.0, 0.0];
+    let mut sol = solver.solve(&Moving, &inputs, &NoTerminalCost).unwrap();
+    let mut u = [f64::NAN];
+    for (k, &w) in inputs.iter().enumerate() {
+        for node in 0..9 {
+            // Index i of stage k's grid linspace(0, w, 5).
+            if let Some(i) = sol.policy_values(k, node, &mut u).unwrap() {
+                assert_eq!(u[0], w * i as f64 / 4.0, "stage {k} node {node}");
+            }
+        }
+    }
+    assert!(sol.policy_values(4, 0, &mut u).is_err());
+    assert!(sol.policy_values(0, 0, &mut [0.0; 2]).is_err());
+    // The forward pass still works after the control table moved.
+    let t = sol.simulate(&[0.0], ForwardMode::ValueBased).unwrap();
+    assert_eq!(t.status(), Status::Solved);
+}
+
+#[test]
 fn observer_sees_every_stage_and_can_cancel() {
     let mut solver = Solver::<Walk>::new(walk(5), 10).unwrap();
     let inputs = [1.0; 10];
@@ -640,4 +666,32 @@ fn skipping_stage_zero_on_the_grid_changes_nothing_from_the_initial_state() {
     assert_eq!(grid.3, skip.3);
     assert_eq!(grid.4, skip.4);
     assert_eq!(skip.5, Status::Solved);
+}
+
+#[test]
+fn interpolated_policy_is_the_policy_on_nodes_and_blends_between_them() {
+    let mut solver = Solver::<Walk>::new(walk(11), 6).unwrap();
+    let inputs = [1.0, 0.5, 2.0, 1.0, 0.5, 1.0];
+    let reward = |x: &[f64]| -10.0 * x[0];
+    let mut sol = solver.solve(&Walk, &inputs, &reward).unwrap();
+    // On the nodes (integer states and controls) it is the stored policy.
+    let a = sol.simulate(&[3.0], ForwardMode::PolicyBased).unwrap();
+    let b = sol
+        .simulate(&[3.0], ForwardMode::InterpolatedPolicy)
+        .unwrap();
+    assert_eq!(a.status(), Status::Solved);
+    assert_eq!(b.status(), Status::Solved);
+    for k in 0..6 {
+        assert_eq!(a.control(k), b.control(k), "stage {k}");
+        assert_eq!(b.control_index(k), None);
+    }
+    assert_eq!(a.total_cost(), b.total_cost());
+    // Between nodes 3 and 4 the first control is the weighted mean of theirs.
+    let (mut u3, mut u4) = ([0.0], [0.0]);
+    sol.policy_values(0, 3, &mut u3).unwrap().unwrap();
+    sol.policy_values(0, 4, &mut u4).unwrap().unwrap();
+    let c = sol
+        .simulate(&[3.25], ForwardMode::InterpolatedPolicy)
+        .unwrap();
+    assert!((c.control(0)[0] - (0.75 * u3[0] + 0.25 * u4[0])).abs() < 1e-12);
 }
