@@ -101,7 +101,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         let t = sol.simulate(&[0.0, 0.0], mode)?;
         let last = t.state(t.stages());
         // DPM reports the sum of the stage costs (its gN is only a device of the level set).
-        let cost: f64 = t.stage_costs().iter().sum();
+        let cost = t.stage_costs().iter().fold(0.0, |a, c| a + c);
         println!(
             "{name:<42} {:?}: cost {cost:.4} ({:+.2} %), final state ({:.3}, {:.3}); {:.2} s, {:.0} M evaluations/s",
             t.status(),

@@ -102,14 +102,18 @@ impl Model for Moving {
     }
 }
 
-#[test]
-fn per_stage_state_and_control_bounds() {
-    let problem = Problem::new(
+/// [`Moving`] on 9 state nodes and 5 controls, rescaled per stage.
+fn moving_problem() -> Problem {
+    Problem::new(
         vec![Axis::uniform("x", 0.0, 4.0, 9).unwrap()],
         vec![Axis::uniform("u", 0.0, 1.0, 5).unwrap()],
     )
-    .unwrap();
-    let mut solver = Solver::<Moving>::new(problem, 4).unwrap();
+    .unwrap()
+}
+
+#[test]
+fn per_stage_state_and_control_bounds() {
+    let mut solver = Solver::<Moving>::new(moving_problem(), 4).unwrap();
     let inputs = [2.0, 1.0, 2.0, 0.0];
     let mut sol = solver.solve(&Moving, &inputs, &NoTerminalCost).unwrap();
     assert_eq!(
@@ -134,12 +138,7 @@ fn per_stage_state_and_control_bounds() {
 
 #[test]
 fn policy_values_follow_the_stage_control_grid() {
-    let problem = Problem::new(
-        vec![Axis::uniform("x", 0.0, 4.0, 9).unwrap()],
-        vec![Axis::uniform("u", 0.0, 1.0, 5).unwrap()],
-    )
-    .unwrap();
-    let mut solver = Solver::<Moving>::new(problem, 4).unwrap();
+    let mut solver = Solver::<Moving>::new(moving_problem(), 4).unwrap();
     let inputs = [2.0, 1.0, 2.0, 0.0];
     let mut sol = solver.solve(&Moving, &inputs, &NoTerminalCost).unwrap();
     let mut u = [f64::NAN];
