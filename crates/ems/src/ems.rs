@@ -5,6 +5,7 @@ use std::time::Instant;
 
 use lifedrive_dp::{ForwardMode, NoTerminalCost, Problem, Solver, Status, Storage};
 use lifedrive_fatigue::GearPart;
+use lifedrive_load::LoadOptions;
 use lifedrive_powertrain::{DriveCycle, Speed4e, WheelRequest};
 
 use crate::model::{Accumulated, Stepwise, control_axis, dp_settings, gear_axis, stepwise_problem};
@@ -72,18 +73,37 @@ impl Ems {
     /// # Errors
     /// [`EmsError::Powertrain`] or [`EmsError::PartFile`] naming the file.
     pub fn from_dir(dir: impl AsRef<Path>, settings: EmsSettings) -> Result<Self, EmsError> {
+        Self::from_dir_with(dir, settings, LoadOptions::default()).map(|(ems, _)| ems)
+    }
+
+    /// As [`Ems::from_dir`], with load options; returns the warnings of every file
+    /// (implausible values under [`lifedrive_load::Plausibility::Warn`]).
+    ///
+    /// # Errors
+    /// As [`Ems::from_dir`].
+    pub fn from_dir_with(
+        dir: impl AsRef<Path>,
+        settings: EmsSettings,
+        options: LoadOptions,
+    ) -> Result<(Self, Vec<EmsError>), EmsError> {
         let dir = dir.as_ref();
-        let powertrain = Speed4e::from_dir(dir)?;
-        let part = |name: &str| {
+        let (powertrain, warnings) = Speed4e::from_dir_with(dir, options)?;
+        let mut warnings: Vec<EmsError> = warnings.into_iter().map(EmsError::from).collect();
+        let mut part = |name: &str| {
             let path = dir.join(name);
-            GearPart::load_ron(&path).map_err(|source| EmsError::PartFile { path, source })
+            match GearPart::load_ron_with(&path, options) {
+                Ok((part, w)) => {
+                    warnings.extend(w.into_iter().map(|source| EmsError::PartFile {
+                        path: path.clone(),
+                        source,
+                    }));
+                    Ok(part)
+                }
+                Err(source) => Err(EmsError::PartFile { path, source }),
+            }
         };
-        Self::new(
-            powertrain,
-            part("st1_sun.ron")?,
-            part("st2_pinion.ron")?,
-            settings,
-        )
+        let (sun, pinion) = (part("st1_sun.ron")?, part("st2_pinion.ron")?);
+        Ok((Self::new(powertrain, sun, pinion, settings)?, warnings))
     }
 
     /// The powertrain.

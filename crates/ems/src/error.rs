@@ -138,6 +138,20 @@ pub enum EmsError {
         /// The fatigue crate's error.
         source: lifedrive_fatigue::Error,
     },
+    /// A settings file does not parse, or a setting in it is invalid: the line and column are
+    /// where the parser stopped or, for an invalid setting, the setting's own (1:1 for a
+    /// check that spans settings not written in the file).
+    #[error("{}:{line}:{column}: {message}", path.display())]
+    SettingsFile {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What is wrong, naming the setting.
+        message: String,
+    },
     /// A calibration knob cannot reach its target within its bracket.
     #[error("calibration of `{knob}`: {reason}")]
     Calibration {

@@ -103,7 +103,7 @@ impl ShiftCost {
 
 /// How the problem is discretised: what the stage tables depend on.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct EmsSettings {
     /// Step of EM1's torque grid, N m (default 4). At each stage the grid is every multiple of
     /// the step strictly inside EM1's torque limits at that speed, plus both limits.
@@ -117,6 +117,32 @@ impl Default for EmsSettings {
 }
 
 impl EmsSettings {
+    /// Parses and validates settings from RON text (fields left out take their defaults);
+    /// `source` names the origin in errors.
+    ///
+    /// # Errors
+    /// [`EmsError::SettingsFile`] with the line and column of a syntax error, an unknown
+    /// field, or an invalid setting (then the setting's own position).
+    pub fn from_ron_str(text: &str, source: &std::path::Path) -> Result<Self, EmsError> {
+        let at = |line: usize, column: usize, message: String| EmsError::SettingsFile {
+            path: source.to_owned(),
+            line,
+            column,
+            message,
+        };
+        let settings: Self = ron::from_str(text)
+            .map_err(|e| at(e.span.start.line, e.span.start.col, e.code.to_string()))?;
+        settings.validate().map_err(|e| {
+            let position = match &e {
+                EmsError::Setting { field, .. } => lifedrive_load::locate(text, field),
+                _ => None,
+            }
+            .unwrap_or(lifedrive_load::Position { line: 1, column: 1 });
+            at(position.line, position.column, e.to_string())
+        })?;
+        Ok(settings)
+    }
+
     /// Checks every field.
     ///
     /// # Errors

@@ -1,6 +1,8 @@
 //! The crate's one error type.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+use lifedrive_load::{PlausibleRange, locate};
 
 /// Everything that can be wrong with the input of this crate.
 ///
@@ -79,6 +81,33 @@ pub enum Error {
         /// The parser's message (names the unknown or missing field).
         message: String,
     },
+    /// A value in a RON file is invalid or implausible; the line and column are the value's own.
+    #[error("{}:{line}:{column}: {source}", file.display())]
+    InFileAt {
+        /// The file.
+        file: PathBuf,
+        /// 1-based line of the bad value.
+        line: usize,
+        /// 1-based column of the bad value.
+        column: usize,
+        /// What is wrong (names the field).
+        source: Box<Error>,
+    },
+    /// A parameter is valid but outside the range of any real gear (documented in
+    /// docs/fatigue.md, "Plausible ranges"): almost surely a typo or a wrong unit. An error by
+    /// default, a warning under [`lifedrive_load::Plausibility::Warn`].
+    #[error(
+        "`{field}` = {value} is implausible: expected within {range} (docs/fatigue.md, \
+         \"Plausible ranges\"; a load option allows it)"
+    )]
+    Implausible {
+        /// Field (dotted path).
+        field: String,
+        /// The offending value.
+        value: f64,
+        /// The plausible range.
+        range: PlausibleRange,
+    },
     /// A file parsed but its content failed validation.
     #[error("{}: {source}", file.display())]
     InFile {
@@ -87,6 +116,47 @@ pub enum Error {
         /// The validation error.
         source: Box<Error>,
     },
+}
+
+impl Error {
+    /// The dotted path of the field at fault (`mesh.face_width_mm`), for the errors that
+    /// name one.
+    pub fn field_path(&self) -> Option<&str> {
+        match self {
+            Self::InvalidField { field, .. }
+            | Self::Infeasible { field, .. }
+            | Self::Implausible { field, .. } => Some(field),
+            _ => None,
+        }
+    }
+
+    /// This error of the content of `file`, at the position in `text` of the field it names
+    /// ([`Error::InFileAt`]), or without a position if the field is not found ([`Error::InFile`]).
+    pub fn in_text(self, text: &str, file: &Path) -> Self {
+        match self.field_path().and_then(|field| locate(text, field)) {
+            Some(at) => Self::InFileAt {
+                file: file.to_path_buf(),
+                line: at.line,
+                column: at.column,
+                source: Box::new(self),
+            },
+            None => Self::InFile {
+                file: file.to_path_buf(),
+                source: Box::new(self),
+            },
+        }
+    }
+}
+
+/// Records an [`Error::Implausible`] for `field` if `value` is outside `range`.
+pub(crate) fn plausible(out: &mut Vec<Error>, field: &str, value: f64, range: PlausibleRange) {
+    if !range.contains(value) {
+        out.push(Error::Implausible {
+            field: field.to_owned(),
+            value,
+            range,
+        });
+    }
 }
 
 /// Checks that `value` is finite and strictly positive.

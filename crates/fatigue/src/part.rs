@@ -11,7 +11,9 @@ use crate::contact::{
     PittingStrength, ZBetaConvention,
 };
 use crate::cycles::{Flank, FlankDamage, LoadCycles};
-use crate::error::{Error, factor_at_least_one, positive};
+use lifedrive_load::{LoadOptions, Plausibility, PlausibleRange};
+
+use crate::error::{Error, factor_at_least_one, plausible, positive};
 use crate::geometry::{GearPair, MeshGeometry};
 use crate::life::fatigue_life;
 use crate::material::PairMaterials;
@@ -126,6 +128,99 @@ pub struct GearPartSpec {
     #[serde(default = "default_class_width")]
     pub spectrum_class_width_mpa: f64,
 }
+
+impl GearPartSpec {
+    /// Parses a specification from RON text without validating it; `file` names the source.
+    ///
+    /// # Errors
+    /// [`Error::Parse`] with line and column (naming an unknown or missing field).
+    pub fn from_ron_str(text: &str, file: &Path) -> Result<Self, Error> {
+        let options = ron::Options::default()
+            .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
+        options.from_str(text).map_err(|e| Error::Parse {
+            file: file.to_path_buf(),
+            line: e.span.start.line,
+            column: e.span.start.col,
+            message: lower_first(&e.code.to_string()),
+        })
+    }
+
+    /// The parameters outside their plausible ranges (docs/fatigue.md, "Plausible ranges"),
+    /// each an [`Error::Implausible`] naming the field; empty for a plausible part.
+    pub fn implausible(&self) -> Vec<Error> {
+        let mut out = Vec::new();
+        let o = &mut out;
+        let m = &self.mesh;
+        plausible(
+            o,
+            "mesh.normal_module_mm",
+            m.normal_module_mm,
+            NORMAL_MODULE_MM,
+        );
+        plausible(o, "mesh.face_width_mm", m.face_width_mm, FACE_WIDTH_MM);
+        for (field, teeth) in [
+            ("mesh.teeth_pinion", m.teeth_pinion),
+            ("mesh.teeth_wheel", m.teeth_wheel),
+        ] {
+            plausible(o, field, f64::from(teeth), TEETH);
+        }
+        if let Some(d) = &self.design_point {
+            plausible(
+                o,
+                "design_point.speed_rad_s",
+                d.speed_rad_s,
+                DESIGN_SPEED_RAD_S,
+            );
+            plausible(o, "design_point.torque_nm", d.torque_nm, DESIGN_TORQUE_NM);
+        }
+        for (name, mat) in [
+            ("materials.pinion", &self.materials.pinion),
+            ("materials.wheel", &self.materials.wheel),
+        ] {
+            plausible(
+                o,
+                &format!("{name}.youngs_modulus_mpa"),
+                mat.youngs_modulus_mpa,
+                YOUNGS_MODULUS_MPA,
+            );
+            plausible(
+                o,
+                &format!("{name}.sigma_hlim_mpa"),
+                mat.sigma_hlim_mpa,
+                SIGMA_HLIM_MPA,
+            );
+            plausible(
+                o,
+                &format!("{name}.sigma_flim_mpa"),
+                mat.sigma_flim_mpa,
+                SIGMA_FLIM_MPA,
+            );
+        }
+        out
+    }
+}
+
+const fn range(min: f64, max: f64, unit: &'static str) -> PlausibleRange {
+    PlausibleRange { min, max, unit }
+}
+
+/// Plausible normal module: instrument gears to mill drives.
+pub const NORMAL_MODULE_MM: PlausibleRange = range(0.2, 50.0, "mm");
+/// Plausible face width: a watch-sized gear to a heavy industrial gear.
+pub const FACE_WIDTH_MM: PlausibleRange = range(0.5, 1000.0, "mm");
+/// Plausible number of teeth of a member.
+pub const TEETH: PlausibleRange = range(5.0, 1000.0, "");
+/// Plausible design-point speed of the input member: up to about 100 000 rpm.
+pub const DESIGN_SPEED_RAD_S: PlausibleRange = range(0.0, 1.1e4, "rad/s");
+/// Plausible design-point torque of the input member, either sign.
+pub const DESIGN_TORQUE_NM: PlausibleRange = range(-1e5, 1e5, "N m");
+/// Plausible Young's modulus: polymers (POM, PA) to tungsten carbide.
+pub const YOUNGS_MODULUS_MPA: PlausibleRange = range(1e3, 7e5, "N/mm^2");
+/// Plausible contact endurance limit `sigma_Hlim` (ISO 6336-5: plastics to nitrided and
+/// case-hardened steels at ME).
+pub const SIGMA_HLIM_MPA: PlausibleRange = range(20.0, 2000.0, "N/mm^2");
+/// Plausible bending endurance limit `sigma_Flim` (ISO 6336-5).
+pub const SIGMA_FLIM_MPA: PlausibleRange = range(10.0, 800.0, "N/mm^2");
 
 /// Failure modes of a gear part.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -367,23 +462,39 @@ impl GearPart {
     }
 
     /// Parses and validates a part from RON text; `file` names the source in errors.
+    /// Implausible values ([`GearPartSpec::implausible`]) are errors.
     ///
     /// # Errors
     /// [`Error::Parse`] with line and column (naming an unknown or missing
-    /// field), or [`Error::InFile`] wrapping the validation error.
+    /// field), [`Error::InFileAt`] with the line and column of the bad or implausible value,
+    /// or [`Error::InFile`] for a validation error that names no field of the file.
     pub fn from_ron_str(text: &str, file: &Path) -> Result<Self, Error> {
-        let options = ron::Options::default()
-            .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
-        let spec: GearPartSpec = options.from_str(text).map_err(|e| Error::Parse {
-            file: file.to_path_buf(),
-            line: e.span.start.line,
-            column: e.span.start.col,
-            message: lower_first(&e.code.to_string()),
-        })?;
-        Self::from_spec(&spec).map_err(|e| Error::InFile {
-            file: file.to_path_buf(),
-            source: Box::new(e),
-        })
+        Self::from_ron_str_with(text, file, LoadOptions::default()).map(|(p, _)| p)
+    }
+
+    /// As [`GearPart::from_ron_str`], with load options; returns the warnings (implausible
+    /// values under [`Plausibility::Warn`]).
+    ///
+    /// # Errors
+    /// As [`GearPart::from_ron_str`].
+    pub fn from_ron_str_with(
+        text: &str,
+        file: &Path,
+        options: LoadOptions,
+    ) -> Result<(Self, Vec<Error>), Error> {
+        let spec = GearPartSpec::from_ron_str(text, file)?;
+        let part = Self::from_spec(&spec).map_err(|e| e.in_text(text, file))?;
+        let mut warnings = spec
+            .implausible()
+            .into_iter()
+            .map(|e| e.in_text(text, file));
+        match options.plausibility {
+            Plausibility::Enforce => match warnings.next() {
+                Some(first) => Err(first),
+                None => Ok((part, Vec::new())),
+            },
+            Plausibility::Warn => Ok((part, warnings.collect())),
+        }
     }
 
     /// Loads a part from a RON file.
@@ -392,12 +503,23 @@ impl GearPart {
     /// [`Error::Io`] when the file cannot be read, otherwise as
     /// [`GearPart::from_ron_str`].
     pub fn load_ron(path: impl AsRef<Path>) -> Result<Self, Error> {
+        Self::load_ron_with(path, LoadOptions::default()).map(|(p, _)| p)
+    }
+
+    /// As [`GearPart::load_ron`], with load options; returns the warnings.
+    ///
+    /// # Errors
+    /// As [`GearPart::load_ron`].
+    pub fn load_ron_with(
+        path: impl AsRef<Path>,
+        options: LoadOptions,
+    ) -> Result<(Self, Vec<Error>), Error> {
         let path = path.as_ref();
         let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
             file: path.to_path_buf(),
             source,
         })?;
-        Self::from_ron_str(&text, path)
+        Self::from_ron_str_with(&text, path, options)
     }
 
     /// The same part with another face width (the calibration knob).

@@ -340,7 +340,7 @@ fn ron_errors_name_file_line_and_field() {
     let e = GearPart::from_ron_str(&text, file).unwrap_err();
     let m = e.to_string();
     assert!(
-        m.starts_with("maps/speed4e/broken.ron: `mesh.face_width_mm` = -2"),
+        m.starts_with("maps/speed4e/broken.ron:12:24: `mesh.face_width_mm` = -2"),
         "{m}"
     );
     // A file that is not there.

@@ -57,6 +57,19 @@ pub struct CycleStep {
     pub grade: f64,
 }
 
+/// The 1-based line of the header: the first line that is neither empty nor a `#` comment
+/// (the lines the CSV reader skips).
+fn header_line(text: &str) -> u64 {
+    let skipped = text
+        .lines()
+        .take_while(|l| {
+            let l = l.trim_end_matches('\r');
+            l.is_empty() || l.starts_with('#')
+        })
+        .count();
+    skipped as u64 + 1
+}
+
 fn unreadable(path: &Path, line: u64, problem: String) -> Error {
     Error::CycleUnreadable {
         path: path.to_owned(),
@@ -101,6 +114,27 @@ impl DriveCycle {
         Self::from_csv_str(&name, &text, path)
     }
 
+    /// Reads a cycle from any reader (standard input, say) as [`DriveCycle::from_csv_file`]
+    /// does; `name` names the cycle and `source` its origin in error messages.
+    ///
+    /// # Errors
+    /// [`Error::Io`] naming `source` if the reader fails or the text is not UTF-8, a
+    /// `Cycle*` error naming `source`, the 1-based line and the problem otherwise.
+    pub fn from_csv_reader(
+        name: &str,
+        mut reader: impl std::io::Read,
+        source: &Path,
+    ) -> Result<Self, Error> {
+        let mut text = String::new();
+        reader
+            .read_to_string(&mut text)
+            .map_err(|cause| Error::Io {
+                path: source.to_owned(),
+                cause,
+            })?;
+        Self::from_csv_str(name, &text, source)
+    }
+
     /// Parses CSV text as [`DriveCycle::from_csv_file`] does; `source` names
     /// the origin in error messages.
     ///
@@ -111,20 +145,34 @@ impl DriveCycle {
             .trim(csv::Trim::All)
             .comment(Some(b'#'))
             .from_reader(text.as_bytes());
+        let header_line = header_line(text);
         let header = reader
             .headers()
-            .map_err(|e| unreadable(source, 1, format!("unreadable header: {e}")))?
+            .map_err(|e| unreadable(source, header_line, format!("unreadable header: {e}")))?
             .clone();
         let column = |names: [&'static str; 2]| {
-            header
+            let mut found = header
                 .iter()
-                .position(|h| names.contains(&h))
-                .ok_or_else(|| Error::CycleMissingColumn {
+                .enumerate()
+                .filter(|(_, h)| names.contains(h))
+                .map(|(k, _)| k);
+            let first = found.next().ok_or_else(|| Error::CycleMissingColumn {
+                path: source.to_owned(),
+                line: header_line,
+                column: names[0],
+                alias: names[1],
+                header: header.iter().collect::<Vec<_>>().join(","),
+            })?;
+            match found.next() {
+                Some(second) => Err(Error::CycleDuplicateColumn {
                     path: source.to_owned(),
+                    line: header_line,
                     column: names[0],
-                    alias: names[1],
-                    header: header.iter().collect::<Vec<_>>().join(","),
-                })
+                    first: first + 1,
+                    second: second + 1,
+                }),
+                None => Ok(first),
+            }
         };
         let columns = [
             (column(TIME_COLUMNS)?, TIME_COLUMNS[0]),

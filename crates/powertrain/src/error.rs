@@ -1,6 +1,8 @@
 //! The crate's one error type.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+use lifedrive_load::{LoadOptions, Plausibility, PlausibleRange, locate};
 
 /// Everything that can be wrong with the input of this crate.
 ///
@@ -101,6 +103,33 @@ pub enum Error {
         /// What is wrong.
         error: Box<Error>,
     },
+    /// A value in a RON file is invalid or implausible; the line and column are the value's own.
+    #[error("{}:{line}:{column}: {error}", path.display())]
+    InFileAt {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line of the bad value.
+        line: usize,
+        /// 1-based column of the bad value.
+        column: usize,
+        /// What is wrong (names the field).
+        error: Box<Error>,
+    },
+    /// A parameter is valid but outside the range any real vehicle has (documented in
+    /// docs/powertrain.md, "Plausible ranges"): almost surely a typo or a wrong unit. An
+    /// error by default, a warning under [`Plausibility::Warn`].
+    #[error(
+        "`{field}`: {value} is implausible, expected within {range} (docs/powertrain.md, \
+         \"Plausible ranges\"; a load option allows it)"
+    )]
+    Implausible {
+        /// Field (dotted path).
+        field: String,
+        /// The offending value.
+        value: f64,
+        /// The plausible range.
+        range: PlausibleRange,
+    },
     /// A RON file does not parse or does not describe a valid component.
     #[error("{}:{line}:{column}: {message}", path.display())]
     Ron {
@@ -114,16 +143,36 @@ pub enum Error {
         message: String,
     },
     /// A drive-cycle file lacks a required column.
-    #[error("{}:1: missing column `{column}` (or `{alias}`) in header `{header}`", path.display())]
+    #[error("{}:{line}: missing column `{column}` (or `{alias}`) in header `{header}`", path.display())]
     CycleMissingColumn {
         /// The file.
         path: PathBuf,
+        /// 1-based line of the header (after any comment lines).
+        line: u64,
         /// The FASTSim column name.
         column: &'static str,
         /// The accepted FASTSim-3 alias.
         alias: &'static str,
         /// The header found.
         header: String,
+    },
+    /// A drive-cycle file names a column twice (or a column and its FASTSim-3 alias).
+    #[error(
+        "{}:{line}: column `{column}` appears twice in the header, as field {first} and field \
+         {second}; which one is meant is ambiguous",
+        path.display()
+    )]
+    CycleDuplicateColumn {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line of the header.
+        line: u64,
+        /// The FASTSim column name.
+        column: &'static str,
+        /// 1-based field number of the first occurrence.
+        first: usize,
+        /// 1-based field number of the second occurrence.
+        second: usize,
     },
     /// A drive-cycle line cannot be read: a ragged row, a field that is not a number.
     #[error("{}:{line}: {problem}", path.display())]
@@ -251,7 +300,50 @@ impl Error {
                 field: join(field),
                 problem,
             },
+            Self::Implausible {
+                field,
+                value,
+                range,
+            } => Self::Implausible {
+                field: join(field),
+                value,
+                range,
+            },
             other => other,
+        }
+    }
+
+    /// The dotted path of the field at fault, with its index where one applies
+    /// (`machine_loss_w.z[657]`), for the errors that name one.
+    #[must_use]
+    pub fn field_path(&self) -> Option<String> {
+        match self {
+            Self::GridNotFinite { field, index, .. }
+            | Self::GridNotIncreasing { field, index, .. } => Some(format!("{field}[{index}]")),
+            Self::GridTooShort { field, .. }
+            | Self::GridShape { field, .. }
+            | Self::InvalidValue { field, .. }
+            | Self::InvalidComponent { field, .. }
+            | Self::Implausible { field, .. } => Some(field.clone()),
+            _ => None,
+        }
+    }
+
+    /// This error of the content of `path`, at the position in `text` of the field it names
+    /// ([`Error::InFileAt`]), or without a position if the field is not found ([`Error::InFile`]).
+    #[must_use]
+    pub fn in_text(self, text: &str, path: &Path) -> Self {
+        match self.field_path().and_then(|field| locate(text, &field)) {
+            Some(at) => Self::InFileAt {
+                path: path.to_owned(),
+                line: at.line,
+                column: at.column,
+                error: Box::new(self),
+            },
+            None => Self::InFile {
+                path: path.to_owned(),
+                error: Box::new(self),
+            },
         }
     }
 }
@@ -275,19 +367,128 @@ pub(crate) fn name_axes(error: Error, x: &'static str, y: &'static str) -> Error
     }
 }
 
-/// Reads a RON file into `T`, mapping parse and validation errors to [`Error::Ron`]
-/// with the file, line and column.
-pub(crate) fn read_ron<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> Result<T, Error> {
-    let text = std::fs::read_to_string(path).map_err(|cause| Error::Io {
+/// The four RON loaders of a component: `from_ron_file`, `from_ron_file_with`,
+/// `from_ron_str` and `from_ron_str_with`, over the file form `$file` (built into `Self`
+/// by `TryFrom`, which validates) and `Self::implausible`.
+macro_rules! ron_loaders {
+    ($what:literal, $file:ty) => {
+        #[doc = concat!("Loads and validates ", $what, " from a RON file; implausible values are errors.")]
+        ///
+        /// # Errors
+        /// [`Error::Io`], [`Error::Ron`] (syntax, unknown or missing fields, with line and
+        /// column) or [`Error::InFileAt`] with the line and column of the bad or implausible
+        /// value ([`Error::InFile`] for a problem that names no field); all name the file.
+        pub fn from_ron_file(path: impl AsRef<std::path::Path>) -> Result<Self, Error> {
+            Self::from_ron_file_with(path, lifedrive_load::LoadOptions::default()).map(|(v, _)| v)
+        }
+
+        /// As `from_ron_file`, with load options; returns the warnings (implausible values
+        /// under [`lifedrive_load::Plausibility::Warn`]).
+        ///
+        /// # Errors
+        /// As `from_ron_file`.
+        pub fn from_ron_file_with(
+            path: impl AsRef<std::path::Path>,
+            options: lifedrive_load::LoadOptions,
+        ) -> Result<(Self, Vec<Error>), Error> {
+            let path = path.as_ref();
+            Self::from_ron_str_with(&crate::error::read_text(path)?, path, options)
+        }
+
+        #[doc = concat!("Parses and validates ", $what, " from RON text; `source` names the origin in errors.")]
+        ///
+        /// # Errors
+        /// As `from_ron_file`, without [`Error::Io`].
+        pub fn from_ron_str(text: &str, source: &std::path::Path) -> Result<Self, Error> {
+            Self::from_ron_str_with(text, source, lifedrive_load::LoadOptions::default())
+                .map(|(v, _)| v)
+        }
+
+        /// As `from_ron_str`, with load options; returns the warnings.
+        ///
+        /// # Errors
+        /// As `from_ron_str`.
+        pub fn from_ron_str_with(
+            text: &str,
+            source: &std::path::Path,
+            options: lifedrive_load::LoadOptions,
+        ) -> Result<(Self, Vec<Error>), Error> {
+            crate::error::load_ron(
+                text,
+                source,
+                options,
+                <Self as TryFrom<$file>>::try_from,
+                Self::implausible,
+            )
+        }
+    };
+}
+pub(crate) use ron_loaders;
+
+/// Reads a whole file, naming it in the error.
+pub(crate) fn read_text(path: &Path) -> Result<String, Error> {
+    std::fs::read_to_string(path).map_err(|cause| Error::Io {
         path: path.to_owned(),
         cause,
-    })?;
-    ron::from_str(&text).map_err(|e| Error::Ron {
+    })
+}
+
+/// Parses RON text into `T`, mapping parse errors (and errors of validation inside
+/// deserialisation) to [`Error::Ron`] with the file, line and column.
+pub(crate) fn parse_ron<T: serde::de::DeserializeOwned>(
+    text: &str,
+    path: &Path,
+) -> Result<T, Error> {
+    ron::from_str(text).map_err(|e| Error::Ron {
         path: path.to_owned(),
         line: e.span.start.line,
         column: e.span.start.col,
         message: e.code.to_string(),
     })
+}
+
+/// Reads a RON file into `T` as [`parse_ron`] does.
+pub(crate) fn read_ron<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, Error> {
+    parse_ron(&read_text(path)?, path)
+}
+
+/// The loader every component shares: parses the file form `F`, builds and validates `T`
+/// from it (`build`), then checks plausibility (`implausible`). A validation error is
+/// reported at the position of the field it names; implausible values are errors or, under
+/// [`Plausibility::Warn`], returned as warnings (also with their positions).
+pub(crate) fn load_ron<F, T>(
+    text: &str,
+    path: &Path,
+    options: LoadOptions,
+    build: impl FnOnce(F) -> Result<T, Error>,
+    implausible: impl FnOnce(&T) -> Vec<Error>,
+) -> Result<(T, Vec<Error>), Error>
+where
+    F: serde::de::DeserializeOwned,
+{
+    let file: F = parse_ron(text, path)?;
+    let value = build(file).map_err(|e| e.in_text(text, path))?;
+    let mut warnings = implausible(&value)
+        .into_iter()
+        .map(|e| e.in_text(text, path));
+    match options.plausibility {
+        Plausibility::Enforce => match warnings.next() {
+            Some(first) => Err(first),
+            None => Ok((value, Vec::new())),
+        },
+        Plausibility::Warn => Ok((value, warnings.collect())),
+    }
+}
+
+/// Records an [`Error::Implausible`] for `field` if `value` is outside `range`.
+pub(crate) fn plausible(out: &mut Vec<Error>, field: &str, value: f64, range: PlausibleRange) {
+    if !range.contains(value) {
+        out.push(Error::Implausible {
+            field: field.to_owned(),
+            value,
+            range,
+        });
+    }
 }
 
 /// Checks that `value` is finite and satisfies `ok`, else names `field`.

@@ -1,12 +1,11 @@
 //! An electric machine together with its inverter (power electronics).
 
-use std::path::Path;
-
 use serde::{Deserialize, Serialize};
 
 use crate::Error;
-use crate::error::{check, name_axes, read_ron};
+use crate::error::{check, name_axes, plausible};
 use crate::grid::{Curve1d, Curve1dRaw, Map2d, Map2dRaw};
+use crate::plausible as range;
 
 /// The machine technology (informative; the physics is all in the maps).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -187,12 +186,37 @@ impl ElectricMachine {
         })
     }
 
-    /// Loads and validates a machine from a RON file.
-    ///
-    /// # Errors
-    /// [`Error::Io`] or [`Error::Ron`] naming the file, line and field.
-    pub fn from_ron_file(path: impl AsRef<Path>) -> Result<Self, Error> {
-        read_ron(path.as_ref())
+    crate::error::ron_loaders!("a machine", ElectricMachineFile);
+
+    /// The parameters outside their plausible ranges ([`crate::plausible`]): speed limit,
+    /// inertia, torque limits and loss-map torque axes.
+    #[must_use]
+    pub fn implausible(&self) -> Vec<Error> {
+        let mut out = Vec::new();
+        let o = &mut out;
+        plausible(
+            o,
+            "max_speed_rad_s",
+            self.max_speed_rad_s,
+            range::MACHINE_SPEED_RAD_S,
+        );
+        plausible(
+            o,
+            "rotor_inertia_kg_m2",
+            self.rotor_inertia_kg_m2,
+            range::ROTOR_INERTIA_KG_M2,
+        );
+        for (field, values) in [
+            ("max_torque_nm.y", self.max_torque_nm.y()),
+            ("min_torque_nm.y", self.min_torque_nm.y()),
+            ("machine_loss_w.y", self.machine_loss_w.y()),
+            ("inverter_loss_w.y", self.inverter_loss_w.y()),
+        ] {
+            for (k, &t) in values.iter().enumerate() {
+                plausible(o, &format!("{field}[{k}]"), t, range::MACHINE_TORQUE_NM);
+            }
+        }
+        out
     }
 
     /// The name.

@@ -27,6 +27,7 @@
 //! 1-D torque rows; [`Speed4eAtSpeed::operating_point`] then costs a few
 //! table look-ups and allocates nothing.
 
+use lifedrive_load::LoadOptions;
 use std::path::{Path, PathBuf};
 
 use crate::grid::{Map2d, lerp, segment};
@@ -271,22 +272,33 @@ impl Speed4e {
     }
 
     /// Loads `vehicle.ron`, `em1.ron`, `em2.ron`, `st1.ron` and `st2.ron` from
-    /// a directory (such as `maps/speed4e`) and builds the model.
+    /// a directory (such as `maps/speed4e`) and builds the model; implausible values are errors.
     ///
     /// # Errors
     /// Any loading error naming its file; [`Error::InFile`] naming the
     /// transmission file when the parts do not fit together.
     pub fn from_dir(dir: impl AsRef<Path>) -> Result<Self, Error> {
+        Self::from_dir_with(dir, LoadOptions::default()).map(|(m, _)| m)
+    }
+
+    /// As [`Speed4e::from_dir`], with load options; returns the warnings of every file.
+    ///
+    /// # Errors
+    /// As [`Speed4e::from_dir`].
+    pub fn from_dir_with(
+        dir: impl AsRef<Path>,
+        options: LoadOptions,
+    ) -> Result<(Self, Vec<Error>), Error> {
         let dir = dir.as_ref();
         let [vehicle, em1, em2, st1, st2] = FILES.map(|f| dir.join(f));
-        let model = Self::new(
-            Vehicle::from_ron_file(&vehicle)?,
-            ElectricMachine::from_ron_file(&em1)?,
-            ElectricMachine::from_ron_file(&em2)?,
-            Transmission::from_ron_file(&st1)?,
-            Transmission::from_ron_file(&st2)?,
-        );
-        model.map_err(|e| {
+        let (v, mut warnings) = Vehicle::from_ron_file_with(&vehicle, options)?;
+        let (m1, w1) = ElectricMachine::from_ron_file_with(&em1, options)?;
+        let (m2, w2) = ElectricMachine::from_ron_file_with(&em2, options)?;
+        let (t1, w3) = Transmission::from_ron_file_with(&st1, options)?;
+        let (t2, w4) = Transmission::from_ron_file_with(&st2, options)?;
+        warnings.extend([w1, w2, w3, w4].into_iter().flatten());
+        let model = Self::new(v, m1, m2, t1, t2);
+        let model = model.map_err(|e| {
             let path: PathBuf = match &e {
                 Error::InvalidComponent { field, .. } if field.starts_with("st1") => st1,
                 Error::InvalidComponent { field, .. } if field.starts_with("st2") => st2,
@@ -296,7 +308,8 @@ impl Speed4e {
                 path,
                 error: Box::new(e),
             }
-        })
+        })?;
+        Ok((model, warnings))
     }
 
     /// The vehicle.

@@ -24,13 +24,12 @@
 //! torque has a unique inverse, found exactly on the piecewise-linear row
 //! ([`Gear::input_torque_nm`]).
 
-use std::path::Path;
-
 use serde::{Deserialize, Serialize};
 
 use crate::Error;
-use crate::error::{check, name_axes, read_ron};
+use crate::error::{check, name_axes, plausible};
 use crate::grid::{Curve1d, Curve1dRaw, Map2d, Map2dRaw, OutOfGrid, lerp, segment};
+use crate::plausible as range;
 
 /// One gear: its overall ratio and its torque-loss map.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -286,12 +285,45 @@ impl Transmission {
         })
     }
 
-    /// Loads and validates a transmission from a RON file.
-    ///
-    /// # Errors
-    /// [`Error::Io`] or [`Error::Ron`] naming the file, line and field.
-    pub fn from_ron_file(path: impl AsRef<Path>) -> Result<Self, Error> {
-        read_ron(path.as_ref())
+    crate::error::ron_loaders!("a transmission", TransmissionFile);
+
+    /// The parameters outside their plausible ranges ([`crate::plausible`]): ratios, loss
+    /// torques and the neutral drag.
+    #[must_use]
+    pub fn implausible(&self) -> Vec<Error> {
+        let mut out = Vec::new();
+        for (g, gear) in self.gears.iter().enumerate() {
+            plausible(
+                &mut out,
+                &format!("gears[{g}].ratio"),
+                gear.ratio,
+                range::GEAR_RATIO,
+            );
+            if let Some(k) = gear
+                .loss_torque_nm
+                .z()
+                .iter()
+                .position(|&l| !range::LOSS_TORQUE_NM.contains(l))
+            {
+                plausible(
+                    &mut out,
+                    &format!("gears[{g}].loss_torque_nm.z[{k}]"),
+                    gear.loss_torque_nm.z()[k],
+                    range::LOSS_TORQUE_NM,
+                );
+            }
+        }
+        if let Some(drag) = &self.neutral_drag_torque_nm {
+            for (k, &d) in drag.y().iter().enumerate() {
+                plausible(
+                    &mut out,
+                    &format!("neutral_drag_torque_nm.y[{k}]"),
+                    d,
+                    range::LOSS_TORQUE_NM,
+                );
+            }
+        }
+        out
     }
 
     /// The name.

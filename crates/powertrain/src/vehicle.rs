@@ -9,12 +9,11 @@
 //! and requests nothing. Positive values drive the vehicle, negative values
 //! must be braked or recuperated.
 
-use std::path::Path;
-
 use serde::{Deserialize, Serialize};
 
 use crate::cycle::DriveCycle;
-use crate::error::{check, name_axes, read_ron};
+use crate::error::{check, name_axes, plausible};
+use crate::plausible as range;
 use crate::{Battery, Curve1d, Error};
 
 /// Standard gravity, m/s^2 (the default of [`Vehicle::gravity_m_s2`]).
@@ -137,6 +136,22 @@ pub struct Vehicle {
     pub battery: Battery,
 }
 
+/// The file form of a [`Vehicle`]: the vehicle itself, validated on the way in.
+struct VehicleFile(Vehicle);
+
+impl<'de> Deserialize<'de> for VehicleFile {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        Vehicle::deserialize(d).map(Self)
+    }
+}
+
+impl TryFrom<VehicleFile> for Vehicle {
+    type Error = Error;
+    fn try_from(file: VehicleFile) -> Result<Self, Error> {
+        file.0.validate().map(|()| file.0)
+    }
+}
+
 /// The wheel-side request of one step (eq. (2)).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct WheelRequest {
@@ -203,19 +218,106 @@ pub fn mass_factor_from_inertia(
 }
 
 impl Vehicle {
-    /// Loads and validates a vehicle from a RON file.
-    ///
-    /// # Errors
-    /// [`Error::Io`], [`Error::Ron`] (parse errors and unknown fields, with line
-    /// and column) or [`Error::InFile`] wrapping the validation error; all name the file.
-    pub fn from_ron_file(path: impl AsRef<Path>) -> Result<Self, Error> {
-        let path = path.as_ref();
-        let vehicle: Self = read_ron(path)?;
-        vehicle.validate().map_err(|e| Error::InFile {
-            path: path.to_owned(),
-            error: Box::new(e),
-        })?;
-        Ok(vehicle)
+    crate::error::ron_loaders!("a vehicle", VehicleFile);
+
+    /// The parameters outside their plausible ranges ([`crate::plausible`]), each an
+    /// [`Error::Implausible`] naming the field; empty for a plausible vehicle.
+    #[must_use]
+    pub fn implausible(&self) -> Vec<Error> {
+        let mut out = Vec::new();
+        let o = &mut out;
+        plausible(o, "mass_kg", self.mass_kg, range::MASS_KG);
+        plausible(o, "mass_factor", self.mass_factor, range::MASS_FACTOR);
+        plausible(
+            o,
+            "drag_coefficient",
+            self.drag_coefficient,
+            range::DRAG_COEFFICIENT,
+        );
+        plausible(
+            o,
+            "frontal_area_m2",
+            self.frontal_area_m2,
+            range::FRONTAL_AREA_M2,
+        );
+        plausible(
+            o,
+            "air_density_kg_m3",
+            self.air_density_kg_m3,
+            range::AIR_DENSITY_KG_M3,
+        );
+        match &self.rolling_resistance {
+            RollingResistance::Polynomial {
+                c0,
+                c1_s_per_m,
+                c2_s2_per_m2,
+            } => {
+                plausible(o, "rolling_resistance.c0", *c0, range::ROLLING_RESISTANCE);
+                plausible(
+                    o,
+                    "rolling_resistance.c1_s_per_m",
+                    *c1_s_per_m,
+                    range::ROLLING_RESISTANCE_C1_S_PER_M,
+                );
+                plausible(
+                    o,
+                    "rolling_resistance.c2_s2_per_m2",
+                    *c2_s2_per_m2,
+                    range::ROLLING_RESISTANCE_C2_S2_PER_M2,
+                );
+            }
+            RollingResistance::Table(curve) => {
+                for (k, &c) in curve.y().iter().enumerate() {
+                    plausible(
+                        o,
+                        &format!("rolling_resistance.y[{k}]"),
+                        c,
+                        range::ROLLING_RESISTANCE,
+                    );
+                }
+            }
+        }
+        plausible(
+            o,
+            "wheel_radius_m",
+            self.wheel_radius_m,
+            range::WHEEL_RADIUS_M,
+        );
+        plausible(
+            o,
+            "auxiliary_power_w",
+            self.auxiliary_power_w,
+            range::AUXILIARY_POWER_W,
+        );
+        plausible(o, "gravity_m_s2", self.gravity_m_s2, range::GRAVITY_M_S2);
+        let b = &self.battery;
+        plausible(
+            o,
+            "battery.max_discharge_power_w",
+            b.max_discharge_power_w,
+            range::BATTERY_POWER_W,
+        );
+        plausible(
+            o,
+            "battery.max_charge_power_w",
+            b.max_charge_power_w,
+            range::BATTERY_POWER_W,
+        );
+        if let Some(cell) = &b.internal_resistance {
+            plausible(
+                o,
+                "battery.internal_resistance.open_circuit_voltage_v",
+                cell.open_circuit_voltage_v,
+                range::OPEN_CIRCUIT_VOLTAGE_V,
+            );
+            plausible(
+                o,
+                "battery.internal_resistance.resistance_ohm",
+                cell.resistance_ohm,
+                range::RESISTANCE_OHM,
+            );
+        }
+        out
     }
 
     /// Checks every parameter, naming the first bad field.

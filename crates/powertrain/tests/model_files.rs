@@ -106,7 +106,18 @@ fn a_non_monotonic_map_axis_is_named_with_its_field() {
         format!("{head}{}", tail.replacen("-45.0", "-75.0", 1))
     });
     let (e, message) = load_error(&dir);
-    assert!(matches!(e, Error::Ron { .. }), "{e:?}");
+    // At the bad node itself: the first -75.0 after `machine_loss_w`.
+    let text = pretty(&common::em1());
+    let at = text.find("machine_loss_w").unwrap();
+    let line = text[..at].lines().count()
+        + text[at..]
+            .lines()
+            .position(|l| l.contains("-45.0"))
+            .unwrap();
+    assert!(
+        matches!(e, Error::InFileAt { line: l, .. } if l == line),
+        "{e:?} {line}"
+    );
     assert!(message.contains("em1.ron:"), "{message}");
     assert!(
         message.contains(

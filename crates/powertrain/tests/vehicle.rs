@@ -115,7 +115,17 @@ fn every_kind_of_bad_vehicle_names_file_and_field() {
         "negative_mass.ron",
         &["`mass_kg`: -1600 is not allowed, must be finite and > 0"],
     );
-    assert!(matches!(e, Error::InFile { .. }));
+    assert!(
+        matches!(
+            e,
+            Error::InFileAt {
+                line: 6,
+                column: 14,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
     check_bad(
         "bad_battery.ron",
         &["`battery.max_discharge_power_w`: 0 is not allowed"],

@@ -3,20 +3,25 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
-use lifedrive_powertrain::{DriveCycle, Vehicle};
+use lifedrive_powertrain::Vehicle;
 use serde::Serialize;
 
-use crate::paths::resolve;
+use crate::paths::{load_cycle, load_options, resolve, warn};
 
 /// Arguments of `road-load`.
 #[derive(Debug, clap::Args)]
 pub(crate) struct Args {
-    /// Drive cycle, FASTSim CSV (`time_seconds,speed_meters_per_second,grade`).
+    /// Drive cycle, FASTSim CSV (`time_seconds,speed_meters_per_second,grade`); `-` reads it
+    /// from standard input.
     #[arg(long, default_value = "cycles/wltc_class3b.csv")]
     pub(crate) cycle: PathBuf,
     /// Vehicle description (RON).
     #[arg(long, default_value = "maps/speed4e/vehicle.ron")]
     pub(crate) vehicle: PathBuf,
+    /// Load values outside the plausible ranges (docs/powertrain.md) with a warning instead
+    /// of an error.
+    #[arg(long)]
+    pub(crate) allow_implausible: bool,
     /// Resample the cycle to this step, s, before computing.
     #[arg(long)]
     pub(crate) step_s: Option<f64>,
@@ -47,11 +52,13 @@ const J_PER_KWH: f64 = 3.6e6;
 pub(crate) fn run(args: &Args) -> Result<()> {
     let cycle_path = resolve(&args.cycle);
     let vehicle_path = resolve(&args.vehicle);
-    let mut cycle = DriveCycle::from_csv_file(&cycle_path)?;
+    let mut cycle = load_cycle(&args.cycle)?;
     if let Some(step_s) = args.step_s {
         cycle = cycle.resample(step_s)?;
     }
-    let vehicle = Vehicle::from_ron_file(&vehicle_path)?;
+    let (vehicle, warnings) =
+        Vehicle::from_ron_file_with(&vehicle_path, load_options(args.allow_implausible))?;
+    warn(&warnings);
     let load = vehicle.road_load(&cycle)?;
     let distance_km = cycle.distance_m() / 1000.0;
     let positive = load.positive_energy_j() / J_PER_KWH;

@@ -10,15 +10,16 @@ use lifedrive_ems::{
     DecayTable, Ems, EmsResult, EmsSettings, MpcOptions, Prediction, SpeedPrediction, StageTables,
     paper_beta,
 };
-use lifedrive_powertrain::{DriveCycle, Speed4e, Vehicle};
+use lifedrive_powertrain::{DriveCycle, LoadOptions, Speed4e, Vehicle};
 use serde::Serialize;
 
-use crate::paths::resolve;
+use crate::paths::{load_cycle, load_options, resolve, warn};
 
 /// The cycle and the vehicle, as every optimisation command takes them.
 #[derive(Debug, Clone, clap::Args)]
 pub(crate) struct ProblemArgs {
-    /// Drive cycle, FASTSim CSV (`time_seconds,speed_meters_per_second,grade`).
+    /// Drive cycle, FASTSim CSV (`time_seconds,speed_meters_per_second,grade`); `-` reads it
+    /// from standard input.
     #[arg(long, default_value = "cycles/wltc_class3b.csv")]
     pub(crate) cycle: PathBuf,
     /// Vehicle description (RON); the machines, transmissions and gear parts are read from the
@@ -26,6 +27,10 @@ pub(crate) struct ProblemArgs {
     /// `st2_pinion.ron`).
     #[arg(long, default_value = "maps/speed4e/vehicle.ron")]
     pub(crate) vehicle: PathBuf,
+    /// Load values outside the plausible ranges (docs/powertrain.md, docs/fatigue.md) with a
+    /// warning instead of an error.
+    #[arg(long)]
+    pub(crate) allow_implausible: bool,
 }
 
 /// The fatigue weight: raw `beta` or the index `p` of eq. (20).
@@ -65,8 +70,8 @@ impl ProblemArgs {
     pub(crate) fn load(&self) -> Result<Loaded> {
         let cycle_path = resolve(&self.cycle);
         let vehicle_path = resolve(&self.vehicle);
-        let ems = load_ems(&vehicle_path)?;
-        let cycle = DriveCycle::from_csv_file(&cycle_path)?;
+        let ems = load_ems(&vehicle_path, load_options(self.allow_implausible))?;
+        let cycle = load_cycle(&self.cycle)?;
         let tables = ems
             .stage_tables(&cycle)
             .with_context(|| format!("{}", cycle_path.display()))?;
@@ -75,10 +80,18 @@ impl ProblemArgs {
 }
 
 /// The EMS of a vehicle file, with the other components from its directory.
-pub(crate) fn load_ems(vehicle_path: &Path) -> Result<Ems> {
+pub(crate) fn load_ems(vehicle_path: &Path, options: LoadOptions) -> Result<Ems> {
     let dir = vehicle_path.parent().unwrap_or(Path::new("."));
-    let vehicle = Vehicle::from_ron_file(vehicle_path)?;
-    let ems = Ems::from_dir(dir, EmsSettings::default())?;
+    let (vehicle, warnings) = Vehicle::from_ron_file_with(vehicle_path, options)?;
+    let mut lines: Vec<String> = warnings.iter().map(ToString::to_string).collect();
+    let (ems, warnings) = Ems::from_dir_with(dir, EmsSettings::default(), options)?;
+    for w in warnings.iter().map(ToString::to_string) {
+        // The directory's vehicle.ron is often `vehicle_path` itself: say each thing once.
+        if !lines.contains(&w) {
+            lines.push(w);
+        }
+    }
+    warn(&lines);
     let p = ems.powertrain();
     let powertrain = Speed4e::new(
         vehicle,

@@ -1,0 +1,14 @@
+//! Fuzz target: the drive-cycle CSV loader (seeds in fuzz/corpus/cycle_csv, dictionary fuzz/dict/cycle.dict).
+#![no_main]
+
+use std::path::Path;
+
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    // The loaders take text; invalid UTF-8 is the reader's error, not the parser's.
+    if let Ok(text) = std::str::from_utf8(data) {
+        let source = Path::new("fuzz");
+        let _ = lifedrive_powertrain::DriveCycle::from_csv_str("fuzz", text, source);
+    }
+});

@@ -1,0 +1,14 @@
+//! Fuzz target: the EMS settings RON loader (seeds in fuzz/corpus/ems_settings, dictionary fuzz/dict/ron.dict).
+#![no_main]
+
+use std::path::Path;
+
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    // The loaders take text; invalid UTF-8 is the reader's error, not the parser's.
+    if let Ok(text) = std::str::from_utf8(data) {
+        let source = Path::new("fuzz");
+        let _ = lifedrive_ems::EmsSettings::from_ron_str(text, source);
+    }
+});
