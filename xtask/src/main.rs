@@ -4,6 +4,7 @@
 //! crate's `CARGO_MANIFEST_DIR`, so the tasks work from any directory.
 
 mod figures;
+mod fuzz;
 mod horizon;
 mod maps;
 
@@ -27,6 +28,13 @@ const TASKS: &[(&str, &str, &str)] = &[
          docs/figures/horizon-runtime.svg; with --no-run, only re-read criterion's existing \
          output ($CRITERION_HOME, else $CARGO_TARGET_DIR/criterion, else target/criterion)",
     ),
+    (
+        "fuzz",
+        "[--seconds N] [--if-available]",
+        "run every cargo-fuzz target of fuzz/ (cycle CSV, vehicle, machine, transmission, gear \
+         part, EMS settings) for N seconds each (default 60) from its seed corpus and \
+         dictionary; needs nightly and cargo-fuzz; with --if-available, skip cleanly without them",
+    ),
 ];
 
 fn usage() -> String {
@@ -41,6 +49,25 @@ fn usage() -> String {
 fn workspace_root() -> PathBuf {
     let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
     manifest.parent().unwrap_or(manifest).to_path_buf()
+}
+
+/// The options of `fuzz`: seconds per target and `--if-available`.
+fn fuzz_args(args: &[String]) -> anyhow::Result<(u64, bool)> {
+    let (mut seconds, mut if_available) = (60, false);
+    let mut rest = args.iter();
+    while let Some(arg) = rest.next() {
+        match arg.as_str() {
+            "--seconds" => {
+                let value = rest.next().map(String::as_str).unwrap_or("");
+                seconds = value.parse().ok().filter(|&s| s > 0).ok_or_else(|| {
+                    anyhow::anyhow!("`--seconds` needs a whole number > 0, got `{value}`")
+                })?;
+            }
+            "--if-available" => if_available = true,
+            other => anyhow::bail!("`fuzz` does not take `{other}`\n\n{}", usage()),
+        }
+    }
+    Ok((seconds, if_available))
 }
 
 fn main() -> ExitCode {
@@ -66,6 +93,14 @@ fn main() -> ExitCode {
                 usage()
             )),
         },
+        Some("fuzz") => fuzz_args(&args[1..]).and_then(|(seconds, if_available)| {
+            if if_available && !fuzz::available() {
+                println!("fuzz: skipped (no nightly toolchain with cargo-fuzz)");
+                Ok(())
+            } else {
+                fuzz::run(&workspace_root(), seconds)
+            }
+        }),
         Some(task) => Err(anyhow::anyhow!("unknown task `{task}`\n\n{}", usage())),
     };
     match result {

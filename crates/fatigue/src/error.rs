@@ -97,8 +97,9 @@ pub enum Error {
     /// docs/fatigue.md, "Plausible ranges"): almost surely a typo or a wrong unit. An error by
     /// default, a warning under [`lifedrive_load::Plausibility::Warn`].
     #[error(
-        "`{field}` = {value} is implausible: expected within {range} (docs/fatigue.md, \
-         \"Plausible ranges\"; a load option allows it)"
+        "`{field}` = {} is implausible: expected within {range} (docs/fatigue.md, \
+         \"Plausible ranges\"; a load option allows it)",
+        lifedrive_load::Number(*.value)
     )]
     Implausible {
         /// Field (dotted path).

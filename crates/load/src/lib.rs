@@ -88,11 +88,28 @@ impl PlausibleRange {
 
 impl std::fmt::Display for PlausibleRange {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "[{}, {}]", self.min, self.max)?;
+        write!(f, "[{}, {}]", Number(self.min), Number(self.max))?;
         if !self.unit.is_empty() {
             write!(f, " {}", self.unit)?;
         }
         Ok(())
+    }
+}
+
+/// A number for messages: plain where that is short (`1.9`, `2100`), in scientific notation
+/// for the very large and very small (`1e308`, `1e-50`) that a plain `{}` spells out digit by
+/// digit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Number(pub f64);
+
+impl std::fmt::Display for Number {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let v = self.0;
+        if v == 0.0 || !v.is_finite() || (1e-4..1e9).contains(&v.abs()) {
+            write!(f, "{v}")
+        } else {
+            write!(f, "{v:e}")
+        }
     }
 }
 
@@ -451,5 +468,8 @@ mod tests {
         };
         assert_eq!(r.to_string(), "[0.5, 2] kg/m^3");
         assert!(r.contains(1.2) && !r.contains(f64::NAN));
+        assert_eq!(Number(1e-50).to_string(), "1e-50");
+        assert_eq!(Number(1e308).to_string(), "1e308");
+        assert_eq!(Number(-2100.5).to_string(), "-2100.5");
     }
 }

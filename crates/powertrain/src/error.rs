@@ -119,8 +119,9 @@ pub enum Error {
     /// docs/powertrain.md, "Plausible ranges"): almost surely a typo or a wrong unit. An
     /// error by default, a warning under [`Plausibility::Warn`].
     #[error(
-        "`{field}`: {value} is implausible, expected within {range} (docs/powertrain.md, \
-         \"Plausible ranges\"; a load option allows it)"
+        "`{field}`: {} is implausible, expected within {range} (docs/powertrain.md, \
+         \"Plausible ranges\"; a load option allows it)",
+        lifedrive_load::Number(*.value)
     )]
     Implausible {
         /// Field (dotted path).
