@@ -61,7 +61,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for beta in [b1, b14] {
         let mut rows = Vec::new();
         for step in [8.0, 4.0, 2.0, 1.0, 0.5] {
-            let e = ems.with_settings(EmsSettings { em1_step_nm: step })?;
+            let e = ems.with_settings(EmsSettings::with_em1_step(step))?;
             let tables = e.stage_tables(&cycle)?;
             let r = e.dp(&tables, &Weights::beta(beta))?;
             rows.push((step, tables.layout().count(), r, tables.build_s()));

@@ -1,4 +1,4 @@
-//! Calibration against the paper: exactly three knobs, each by bisection on a monotone
+//! Calibration against the paper: exactly three knobs, each by a bracketing search on a monotone
 //! response of the DP optimum.
 //!
 //! 1. the vehicle mass, for the energy consumption (it rises with the mass);
@@ -125,7 +125,7 @@ pub fn with_knobs(ems: &Ems, knobs: &Knobs) -> Result<Ems, EmsError> {
     )?;
     let sun = ems.sun().with_face_width(knobs.sun_face_width_mm)?;
     let pinion = ems.pinion().with_face_width(knobs.pinion_face_width_mm)?;
-    Ok(ems.with_powertrain(powertrain).with_parts(sun, pinion))
+    ems.with_powertrain(powertrain).with_parts(sun, pinion)
 }
 
 /// The knobs of a problem as it stands.
@@ -147,8 +147,8 @@ pub fn dp_on(ems: &Ems, cycle: &DriveCycle, weights: &Weights) -> Result<EmsResu
 }
 
 /// Calibrates the three knobs of `ems` on `cycle` (the paper's WLTC class 3b), starting from
-/// its current values, in the order mass, sun face width, pinion face width, each by bisection
-/// within its bracket; rounds repeat until no knob needs to move (at most 4).
+/// its current values, in the order mass, sun face width, pinion face width, each by a
+/// bracketing search (regula falsi in log-log, Illinois-weighted) within its bracket; rounds repeat until no knob needs to move (at most 4).
 ///
 /// A bracket is a physical range (the mass must stay a plausible test mass), so a target it
 /// cannot reach does not widen it: the knob goes to the bracket end nearer the target and is
@@ -229,21 +229,33 @@ pub fn calibrate(
                 set(&mut knobs, knob, end);
                 continue;
             }
-            let (mut a, mut b) = (lo, hi);
+            // Regula falsi in log-log (the responses are close to power laws of the knobs:
+            // life ~ b^6.6, energy ~ m^0.4), Illinois-weighted so that neither end sticks;
+            // bisection where a logarithm is not defined.
+            let (mut a, mut b) = ((lo, f_lo), (hi, f_hi));
             let mut best = (get(&knobs, knob), current);
+            let mut side = 0i8;
             for _ in 0..60 {
-                let m = 0.5 * (a + b);
+                let m = log_interpolate(a, b, target);
                 let f = eval(m, &mut history)?;
                 if (f - target).abs() < (best.1 - target).abs() {
                     best = (m, f);
                 }
-                if ((f - target) / target).abs() <= tol || (b - a) <= 1e-9 * b.abs() {
+                if ((f - target) / target).abs() <= tol || (b.0 - a.0) <= 1e-9 * b.0.abs() {
                     break;
                 }
                 if f < target {
-                    a = m;
+                    a = (m, f);
+                    if side == -1 {
+                        b.1 = illinois(b.1, target);
+                    }
+                    side = -1;
                 } else {
-                    b = m;
+                    b = (m, f);
+                    if side == 1 {
+                        a.1 = illinois(a.1, target);
+                    }
+                    side = 1;
                 }
             }
             set(&mut knobs, knob, best.0);
@@ -261,6 +273,31 @@ pub fn calibrate(
         history,
         clamped,
     })
+}
+
+/// The knob at which the line through `a` and `b` (knob, response) in log-log meets `target`,
+/// kept inside the bracket's middle 98 %; the midpoint where a logarithm is not defined.
+fn log_interpolate(a: (f64, f64), b: (f64, f64), target: f64) -> f64 {
+    let mid = 0.5 * (a.0 + b.0);
+    let ok = |v: f64| v.is_finite() && v > 0.0;
+    if !(ok(a.0) && ok(b.0) && ok(a.1) && ok(b.1) && ok(target)) || a.1 == b.1 {
+        return mid;
+    }
+    let t = (target.ln() - a.1.ln()) / (b.1.ln() - a.1.ln());
+    if !t.is_finite() {
+        return mid;
+    }
+    let t = t.clamp(0.01, 0.99);
+    (a.0.ln() + t * (b.0.ln() - a.0.ln())).exp()
+}
+
+/// Illinois step: moves a stuck end's response halfway (in log) towards the target.
+fn illinois(f: f64, target: f64) -> f64 {
+    if f > 0.0 && target > 0.0 && f.is_finite() {
+        (0.5 * (f.ln() + target.ln())).exp()
+    } else {
+        f
+    }
 }
 
 fn get(k: &Knobs, knob: usize) -> f64 {

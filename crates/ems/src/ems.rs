@@ -4,12 +4,12 @@ use std::path::Path;
 use std::time::Instant;
 
 use lifedrive_dp::{ForwardMode, NoTerminalCost, Problem, Solver, Status, Storage};
-use lifedrive_fatigue::GearPart;
+use lifedrive_fatigue::{FailureMode, GearPart, StepDamage};
 use lifedrive_powertrain::{DriveCycle, Speed4e, WheelRequest};
 
 use crate::model::{Accumulated, Stepwise, control_axis, dp_settings, gear_axis, stepwise_problem};
-use crate::result::{EmsResult, FlankDamages, PartResult, StepRecord, StrategyKind};
-use crate::settings::{AccumulatedSettings, EmsSettings, MpcOptions, Weights};
+use crate::result::{EmsResult, FlankDamages, ModeResult, PartResult, StepRecord, StrategyKind};
+use crate::settings::{AccumulatedSettings, EmsSettings, FlankAccounting, MpcOptions, Weights};
 use crate::tables::{ControlLayout, Stage, StageBuilder, StageTables, available_torque_nm};
 use crate::{EmsError, Shortfall};
 
@@ -58,10 +58,11 @@ impl Ems {
         settings: EmsSettings,
     ) -> Result<Self, EmsError> {
         settings.validate()?;
+        let options = settings.conventions.curve_options();
         Ok(Self {
             powertrain,
-            sun,
-            pinion,
+            sun: sun.with_curve_options(options)?,
+            pinion: pinion.with_curve_options(options)?,
             settings,
         })
     }
@@ -91,12 +92,14 @@ impl Ems {
         &self.powertrain
     }
 
-    /// The ST1 sun (first part of eq. (14)).
+    /// The ST1 sun (first part of eq. (14)), with the settings' Miner variant and static
+    /// convention.
     pub fn sun(&self) -> &GearPart {
         &self.sun
     }
 
-    /// The ST2 pinion (second part of eq. (14)).
+    /// The ST2 pinion (second part of eq. (14)), with the settings' Miner variant and static
+    /// convention.
     pub fn pinion(&self) -> &GearPart {
         &self.pinion
     }
@@ -114,13 +117,13 @@ impl Ems {
         }
     }
 
-    /// The same problem with other parts (calibrated face widths, say).
-    pub fn with_parts(&self, sun: GearPart, pinion: GearPart) -> Self {
-        Self {
-            sun,
-            pinion,
-            ..self.clone()
-        }
+    /// The same problem with other parts (calibrated face widths, say), given the settings'
+    /// Miner variant and static convention.
+    ///
+    /// # Errors
+    /// [`EmsError::Fatigue`] if a part rejects the conventions.
+    pub fn with_parts(&self, sun: GearPart, pinion: GearPart) -> Result<Self, EmsError> {
+        Self::new(self.powertrain.clone(), sun, pinion, self.settings.clone())
     }
 
     /// The same problem with other settings.
@@ -128,20 +131,16 @@ impl Ems {
     /// # Errors
     /// [`EmsError::Setting`] for bad settings.
     pub fn with_settings(&self, settings: EmsSettings) -> Result<Self, EmsError> {
-        settings.validate()?;
-        Ok(Self {
+        Self::new(
+            self.powertrain.clone(),
+            self.sun.clone(),
+            self.pinion.clone(),
             settings,
-            ..self.clone()
-        })
+        )
     }
 
     pub(crate) fn builder(&self) -> Result<StageBuilder<'_>, EmsError> {
-        StageBuilder::new(
-            &self.powertrain,
-            &self.sun,
-            &self.pinion,
-            self.settings.em1_step_nm,
-        )
+        StageBuilder::new(&self.powertrain, &self.sun, &self.pinion, &self.settings)
     }
 
     /// The control layout of this problem's tables.
@@ -352,8 +351,7 @@ impl Ems {
                 }
                 evaluations += 1;
                 let g = layout.gear_index(c);
-                let dd = e.damage_difference();
-                let stage_cost = e.energy_j + weights.beta * dd * dd;
+                let stage_cost = e.energy_j + weights.beta * e.fatigue_sq;
                 let shift = weights.shift.cost_j(
                     g == gear,
                     stage.em2_kinetic_j[gear],
@@ -387,7 +385,26 @@ impl Ems {
         weights.validate()?;
         let started = Instant::now();
         for stage in &tables.stages {
-            if !stage.entries.first().is_some_and(|e| e.is_feasible()) {
+            let neutral = stage.entries.first().copied().unwrap_or_default();
+            if !neutral.is_feasible() && neutral.over_limits != 0 {
+                // Neutral follows the request but passes a static limit.
+                let (_, shortfall) = crate::tables::overload(
+                    [self.sun.pitting_step(), self.pinion.pitting_step()],
+                    [
+                        self.sun.bending().map(|b| b.step()),
+                        self.pinion.bending().map(|b| b.step()),
+                    ],
+                    neutral.em1_torque_nm,
+                    0.0,
+                );
+                return Err(EmsError::Unfollowable {
+                    step: stage.step,
+                    time_s: stage.time_s,
+                    dt_s: stage.dt_s,
+                    shortfall,
+                });
+            }
+            if !neutral.is_feasible() {
                 let slice = self.powertrain.at_wheel_speed(stage.request.speed_rad_s)?;
                 let available_nm =
                     available_torque_nm(&self.powertrain, &slice, stage.request.speed_rad_s, false);
@@ -479,9 +496,11 @@ impl Ems {
         let mut slice = self.powertrain.at_wheel_speed(0.0)?;
         let sun = self.sun.pitting_step();
         let pinion = self.pinion.pitting_step();
+        let sun_root = self.sun.bending().map(|b| b.step());
+        let pinion_root = self.pinion.bending().map(|b| b.step());
         let mut acc: Vec<Accumulator> = runs
             .iter()
-            .map(|_| Accumulator::new(tables.len()))
+            .map(|_| Accumulator::new(self, tables.len()))
             .collect();
         for (k, stage) in tables.stages.iter().enumerate() {
             let request: &WheelRequest = &stage.request;
@@ -518,15 +537,38 @@ impl Ems {
                 }
                 a.gear = g;
                 let dt = stage.dt_s;
-                let sd = sun.increment(p.em1.torque_nm, p.em1.speed_rad_s, dt);
-                let pd = pinion.increment(p.em2.torque_nm, p.em2.speed_rad_s, dt);
-                let ss = sun.stress_mpa(p.em1.torque_nm);
-                let ps = pinion.stress_mpa(p.em2.torque_nm);
-                a.sun_damage.add(p.em1.torque_nm, sd);
-                a.pinion_damage.add(p.em2.torque_nm, pd);
-                a.sun_max = a.sun_max.max(ss);
-                a.pinion_max = a.pinion_max.max(ps);
+                let (t1, w1) = (p.em1.torque_nm, p.em1.speed_rad_s);
+                let (t2, w2) = (p.em2.torque_nm, p.em2.speed_rad_s);
+                let bound = stage.limit_bound;
+                let (sd, ss) = a
+                    .sun
+                    .pitting
+                    .record(sun, t1, w1, dt, bound & Stage::SUN_FLANK);
+                let (pd, ps) =
+                    a.pinion
+                        .pitting
+                        .record(pinion, t2, w2, dt, bound & Stage::PINION_FLANK);
+                let root = |m: &mut Option<ModeAcc>, s: Option<&StepDamage>, t, w, bit| match (
+                    m.as_mut(),
+                    s,
+                ) {
+                    (Some(m), Some(s)) => m.record(s, t, w, dt, bound & bit).0,
+                    _ => 0.0,
+                };
+                let sb = root(&mut a.sun.bending, sun_root, t1, w1, Stage::SUN_ROOT);
+                let pb = root(
+                    &mut a.pinion.bending,
+                    pinion_root,
+                    t2,
+                    w2,
+                    Stage::PINION_ROOT,
+                );
                 a.deviation_sq += (sd - pd) * (sd - pd);
+                a.fatigue_term += entry.fatigue_sq;
+                if entry.over_limits != 0 {
+                    a.overload_steps += 1;
+                    a.max_overload = a.max_overload.max(stage.overload);
+                }
                 let loss_w = p.total_loss_w() - p.brake_loss_w;
                 a.battery += p.battery_power_w() * dt + shift_j;
                 a.wheel += p.wheel_power_w() * dt;
@@ -555,6 +597,8 @@ impl Ems {
                     pinion_stress_mpa: ps,
                     sun_damage: sd,
                     pinion_damage: pd,
+                    sun_bending_damage: sb,
+                    pinion_bending_damage: pb,
                 });
             }
         }
@@ -575,6 +619,113 @@ pub(crate) struct Run<'c> {
     pub(crate) evaluations: u64,
 }
 
+/// Sums of one failure mode of one part along a trajectory.
+#[derive(Debug, Clone, Copy)]
+struct ModeAcc {
+    damage: FlankDamages,
+    below_knee: f64,
+    max_stress: f64,
+    endurance_mpa: f64,
+    static_limit_mpa: f64,
+    steps_above_knee: usize,
+    steps_limit_bound: usize,
+}
+
+impl ModeAcc {
+    fn new(step: &StepDamage) -> Self {
+        Self {
+            damage: FlankDamages::default(),
+            below_knee: 0.0,
+            max_stress: 0.0,
+            endurance_mpa: step.curve().sd_mpa(),
+            static_limit_mpa: step.curve().static_limit_mpa(),
+            steps_above_knee: 0,
+            steps_limit_bound: 0,
+        }
+    }
+
+    /// Adds one step; returns its damage and stress.
+    fn record(
+        &mut self,
+        step: &StepDamage,
+        torque_nm: f64,
+        speed_rad_s: f64,
+        dt_s: f64,
+        bound: u8,
+    ) -> (f64, f64) {
+        let d = step.increment(torque_nm, speed_rad_s, dt_s);
+        let stress = step.stress_mpa(torque_nm);
+        self.damage.add(torque_nm, d);
+        self.max_stress = self.max_stress.max(stress);
+        if stress < self.endurance_mpa {
+            self.below_knee += d;
+        } else {
+            self.steps_above_knee += 1;
+        }
+        if bound != 0 {
+            self.steps_limit_bound += 1;
+        }
+        (d, stress)
+    }
+
+    fn finish(&self, distance_km: f64, flanks: FlankAccounting) -> ModeResult {
+        let d = self.damage.accounted(flanks);
+        let total = self.damage.total();
+        ModeResult {
+            damage: self.damage,
+            life_km: if d > 0.0 {
+                distance_km / d
+            } else {
+                f64::INFINITY
+            },
+            max_stress_mpa: self.max_stress,
+            endurance_mpa: self.endurance_mpa,
+            static_limit_mpa: self.static_limit_mpa,
+            below_knee_share: if total > 0.0 {
+                self.below_knee / total
+            } else {
+                0.0
+            },
+            steps_above_knee: self.steps_above_knee,
+            steps_limit_bound: self.steps_limit_bound,
+        }
+    }
+}
+
+/// Sums of one part along a trajectory.
+#[derive(Debug, Clone, Copy)]
+struct PartAcc {
+    pitting: ModeAcc,
+    bending: Option<ModeAcc>,
+}
+
+impl PartAcc {
+    fn new(part: &GearPart) -> Self {
+        Self {
+            pitting: ModeAcc::new(part.pitting_step()),
+            bending: part.bending().map(|b| ModeAcc::new(b.step())),
+        }
+    }
+
+    fn finish(&self, name: &str, distance_km: f64, flanks: FlankAccounting) -> PartResult {
+        let pitting = self.pitting.finish(distance_km, flanks);
+        let bending = self.bending.map(|b| b.finish(distance_km, flanks));
+        let (life_km, limiting_mode) = match bending {
+            Some(b) if b.life_km < pitting.life_km => (b.life_km, FailureMode::Bending),
+            _ => (pitting.life_km, FailureMode::Pitting),
+        };
+        PartResult {
+            name: name.to_owned(),
+            damage: pitting.damage,
+            life_km,
+            max_stress_mpa: pitting.max_stress_mpa,
+            limiting_mode,
+            pitting,
+            bending,
+        }
+    }
+}
+
 /// Sums along one trajectory.
 struct Accumulator {
     steps: Vec<StepRecord>,
@@ -587,14 +738,15 @@ struct Accumulator {
     shift: f64,
     shift_count: usize,
     deviation_sq: f64,
-    sun_damage: FlankDamages,
-    pinion_damage: FlankDamages,
-    sun_max: f64,
-    pinion_max: f64,
+    fatigue_term: f64,
+    sun: PartAcc,
+    pinion: PartAcc,
+    overload_steps: usize,
+    max_overload: f64,
 }
 
 impl Accumulator {
-    fn new(steps: usize) -> Self {
+    fn new(ems: &Ems, steps: usize) -> Self {
         Self {
             steps: Vec::with_capacity(steps),
             gear: 0,
@@ -606,42 +758,32 @@ impl Accumulator {
             shift: 0.0,
             shift_count: 0,
             deviation_sq: 0.0,
-            sun_damage: FlankDamages::default(),
-            pinion_damage: FlankDamages::default(),
-            sun_max: 0.0,
-            pinion_max: 0.0,
+            fatigue_term: 0.0,
+            sun: PartAcc::new(&ems.sun),
+            pinion: PartAcc::new(&ems.pinion),
+            overload_steps: 0,
+            max_overload: 0.0,
         }
     }
 
     fn finish(self, ems: &Ems, tables: &StageTables, run: &Run<'_>) -> EmsResult {
         let distance_km = tables.distance_m / 1000.0;
-        let life = |d: f64| {
-            if d > 0.0 {
-                distance_km / d
-            } else {
-                f64::INFINITY
-            }
-        };
-        let sun = PartResult {
-            name: ems.sun.name().to_owned(),
-            damage: self.sun_damage,
-            life_km: life(self.sun_damage.worst()),
-            max_stress_mpa: self.sun_max,
-        };
-        let pinion = PartResult {
-            name: ems.pinion.name().to_owned(),
-            damage: self.pinion_damage,
-            life_km: life(self.pinion_damage.worst()),
-            max_stress_mpa: self.pinion_max,
-        };
-        let (service_life_km, limiting_part) = if pinion.life_km < sun.life_km {
-            (pinion.life_km, pinion.name.clone())
+        let conventions = ems.settings.conventions;
+        let flanks = conventions.flanks;
+        let sun = self.sun.finish(ems.sun.name(), distance_km, flanks);
+        let pinion = self.pinion.finish(ems.pinion.name(), distance_km, flanks);
+        let (service_life_km, limiting_part, limiting_mode) = if pinion.life_km < sun.life_km {
+            (pinion.life_km, pinion.name.clone(), pinion.limiting_mode)
         } else {
-            (sun.life_km, sun.name.clone())
+            (sun.life_km, sun.name.clone(), sun.limiting_mode)
         };
-        let damage_difference = self.sun_damage.total() - self.pinion_damage.total();
+        let damage_difference = sun.damage.total() - pinion.damage.total();
         let energy_kwh = self.battery / 3.6e6;
         let beta = run.weights.beta;
+        let (sun_d, pinion_d) = (
+            sun.damage.accounted(flanks),
+            pinion.damage.accounted(flanks),
+        );
         EmsResult {
             strategy: run.strategy,
             beta,
@@ -658,11 +800,12 @@ impl Accumulator {
             shift_energy_j: self.shift,
             shift_count: self.shift_count,
             fatigue_deviation_sq: self.deviation_sq,
+            fatigue_term: self.fatigue_term,
             damage_difference,
-            objective_j: self.battery + beta * self.deviation_sq,
+            objective_j: self.battery + beta * self.fatigue_term,
             accumulated_objective_j: self.battery + beta * damage_difference * damage_difference,
-            damage_ratio: if self.pinion_damage.worst() > 0.0 {
-                self.sun_damage.worst() / self.pinion_damage.worst()
+            damage_ratio: if pinion_d > 0.0 {
+                sun_d / pinion_d
             } else {
                 f64::INFINITY
             },
@@ -670,6 +813,11 @@ impl Accumulator {
             pinion,
             service_life_km,
             limiting_part,
+            limiting_mode,
+            conventions,
+            static_limits: ems.settings.static_limits,
+            overload_steps: self.overload_steps,
+            max_overload: self.max_overload,
             runtime_s: run.runtime_s,
             tables_s: tables.build_s,
             evaluations: run.evaluations,

@@ -35,6 +35,18 @@ pub enum Shortfall {
         /// `em1_speed_rad_s - max_rad_s`, rad/s.
         shortfall_rad_s: f64,
     },
+    /// Every control that follows the request loads a gear part past its static strength;
+    /// the figures are those of the control of least overload.
+    StaticLimit {
+        /// Which part of eq. (14): 0 the ST1 sun, 1 the ST2 pinion.
+        part: u8,
+        /// Flank (pitting) or root (bending).
+        mode: lifedrive_fatigue::FailureMode,
+        /// Its stress, N/mm^2.
+        stress_mpa: f64,
+        /// Its static strength, N/mm^2.
+        limit_mpa: f64,
+    },
 }
 
 impl std::fmt::Display for Shortfall {
@@ -66,6 +78,22 @@ impl std::fmt::Display for Shortfall {
                 f,
                 "EM1 would turn at {em1_speed_rad_s:.1} rad/s, above its maximum \
                  {max_rad_s:.1} rad/s (too fast by {shortfall_rad_s:.1} rad/s)"
+            ),
+            Self::StaticLimit {
+                part,
+                mode,
+                stress_mpa,
+                limit_mpa,
+            } => write!(
+                f,
+                "every control loads the {} past its static strength: at best its {} stress \
+                 is {stress_mpa:.1} N/mm^2 against {limit_mpa:.1} N/mm^2 (over by {:.1} %)",
+                if part == 0 { "ST1 sun" } else { "ST2 pinion" },
+                match mode {
+                    lifedrive_fatigue::FailureMode::Pitting => "flank",
+                    lifedrive_fatigue::FailureMode::Bending => "root",
+                },
+                100.0 * (stress_mpa / limit_mpa - 1.0)
             ),
         }
     }

@@ -18,6 +18,7 @@ mod error;
 mod model;
 mod mpc;
 mod result;
+mod sensitivity;
 mod settings;
 mod tables;
 
@@ -27,11 +28,21 @@ pub use calibration::{
 };
 pub use ems::{DpSweep, Ems, Strategy};
 pub use error::{EmsError, Shortfall};
-pub use result::{EmsResult, FlankDamages, PartResult, SolveTimes, StepRecord, StrategyKind};
-pub use settings::{
-    AccumulatedSettings, DamageMeasure, EmsSettings, MpcOptions, PAPER_BETA_COUNT, Prediction,
-    ShiftCost, SpeedPrediction, Weights, paper_beta, paper_betas,
+pub use result::{
+    EmsResult, FlankDamages, ModeResult, PartResult, SolveTimes, StepRecord, StrategyKind,
 };
+pub use sensitivity::{
+    CauchySchwarz, Gain, PAPER_BETA14_GAIN_PCT, Recalibration, SensitivityOptions, SetOutcome,
+    closest_to_paper, convention_sets, sensitivity, sensitivity_set,
+};
+pub use settings::{
+    AccumulatedSettings, BetaScaling, Conventions, DamageMeasure, EmsSettings, FlankAccounting,
+    MpcOptions, PAPER_BETA_COUNT, Prediction, ShiftCost, SpeedPrediction, StaticLimits, Weights,
+    miner_name, paper_beta, paper_betas, static_name,
+};
+
+/// The fatigue crate's conventions and failure modes, as the settings and results name them.
+pub use lifedrive_fatigue::{FailureMode, MinerRule, StaticConvention};
 pub use tables::{ControlLayout, Entry, Stage, StageTables};
 
 /// The time-constant table of eq. (19), from `lifedrive-mpc` (used by [`Prediction::ExpDecay`]).

@@ -60,7 +60,8 @@ pub(crate) fn stepwise_problem(
     )
 }
 
-/// Eq. (11) with eq. (14) per step, plus the shift cost: state = engaged ST2 position.
+/// Eq. (11) with eq. (14) per step (the entries' `fatigue_sq`, under the settings' flank
+/// accounting and `beta` scaling), plus the shift cost: state = engaged ST2 position.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Stepwise {
     pub(crate) beta: f64,
@@ -81,10 +82,9 @@ impl Model for Stepwise {
         if !e.pareto {
             return false;
         }
-        let dd = e.damage_difference();
         let gear = self.layout.gear_index(c);
         *d = Prepared {
-            cost: e.energy_j + self.beta * dd * dd,
+            cost: e.energy_j + self.beta * e.fatigue_sq,
             gear,
             kinetic_j: w.em2_kinetic_j[gear],
             ds: 0.0,

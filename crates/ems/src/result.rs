@@ -1,6 +1,9 @@
 //! The one result type of every strategy.
 
+use lifedrive_fatigue::FailureMode;
 use serde::{Deserialize, Serialize};
+
+use crate::settings::{Conventions, FlankAccounting, StaticLimits};
 
 /// Which strategy produced a result.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -77,6 +80,12 @@ pub struct StepRecord {
     pub sun_damage: f64,
     /// Pitting damage increment of the ST2 pinion.
     pub pinion_damage: f64,
+    /// Root-bending damage increment of the ST1 sun (0 if not modelled).
+    #[serde(default)]
+    pub sun_bending_damage: f64,
+    /// Root-bending damage increment of the ST2 pinion (0 if not modelled).
+    #[serde(default)]
+    pub pinion_bending_damage: f64,
 }
 
 /// Damage of a part per flank over the cycle.
@@ -99,6 +108,15 @@ impl FlankDamages {
         self.drive + self.coast
     }
 
+    /// The damage that sets the life under a flank accounting: the sum or the worse flank.
+    pub fn accounted(&self, flanks: FlankAccounting) -> f64 {
+        if flanks.life_sums_flanks() {
+            self.total()
+        } else {
+            self.worst()
+        }
+    }
+
     pub(crate) fn add(&mut self, torque_nm: f64, damage: f64) {
         if torque_nm > 0.0 {
             self.drive += damage;
@@ -108,17 +126,48 @@ impl FlankDamages {
     }
 }
 
+/// One failure mode of a gear part over the cycle: damage, life and where its stresses sat.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ModeResult {
+    /// Damage per flank per cycle.
+    pub damage: FlankDamages,
+    /// Fatigue life of eq. (8) from this mode alone (flanks as the settings say), km; infinite
+    /// without damage.
+    pub life_km: f64,
+    /// Highest stress, N/mm^2.
+    pub max_stress_mpa: f64,
+    /// The knee `S_D` of the mode's S-N curve, N/mm^2.
+    pub endurance_mpa: f64,
+    /// The static strength (the S-N curve's static limit), N/mm^2.
+    pub static_limit_mpa: f64,
+    /// Share of the damage (both flanks) from steps whose stress is below `S_D` (0 without
+    /// damage).
+    pub below_knee_share: f64,
+    /// Steps whose stress is at or above `S_D`.
+    pub steps_above_knee: usize,
+    /// Steps at which this mode's static strength excluded a control of the stage's Pareto
+    /// front, one some weight might have chosen without the limit ([`crate::Stage::limit_bound`]).
+    pub steps_limit_bound: usize,
+}
+
 /// A gear part's damage and life over the cycle.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PartResult {
     /// The part's name (`st1_sun`, `st2_pinion`).
     pub name: String,
-    /// Pitting damage per flank per cycle.
+    /// Pitting damage per flank per cycle (the same as `pitting.damage`).
     pub damage: FlankDamages,
-    /// Fatigue life of eq. (8) with the worse flank, km (infinite without damage).
+    /// The part's fatigue life, km: the shorter of its pitting and bending lives (infinite
+    /// without damage).
     pub life_km: f64,
-    /// Highest contact stress, N/mm^2.
+    /// Highest contact stress, N/mm^2 (the same as `pitting.max_stress_mpa`).
     pub max_stress_mpa: f64,
+    /// The failure mode that sets `life_km`.
+    pub limiting_mode: FailureMode,
+    /// Flank pitting (ISO 6336-2).
+    pub pitting: ModeResult,
+    /// Tooth-root bending (ISO 6336-3), if the part models it.
+    pub bending: Option<ModeResult>,
 }
 
 /// The outcome of one strategy on one cycle.
@@ -152,12 +201,17 @@ pub struct EmsResult {
     pub shift_energy_j: f64,
     /// Changes of ST2 position.
     pub shift_count: usize,
-    /// `sum_k (dD_sun,k - dD_pinion,k)^2`: eq. (14) summed over the cycle.
+    /// `sum_k (dD_sun,k - dD_pinion,k)^2`: eq. (14) summed over the cycle as written (each
+    /// part's increment on whichever flank it loads, no time-step factor).
     pub fatigue_deviation_sq: f64,
+    /// The cost's fatigue term summed over the cycle, without `beta`: as
+    /// `fatigue_deviation_sq` under the settings' flank accounting and `beta` scaling (equal
+    /// to it under the defaults on 1 s steps).
+    pub fatigue_term: f64,
     /// `D_sun - D_pinion` over the cycle (both flanks).
     pub damage_difference: f64,
     /// The stepwise objective, eq. (11) plus shift cost: `battery_energy_j + beta
-    /// fatigue_deviation_sq`, J.
+    /// fatigue_term`, J.
     pub objective_j: f64,
     /// The accumulated objective: `battery_energy_j + beta damage_difference^2`, J.
     pub accumulated_objective_j: f64,
@@ -165,12 +219,24 @@ pub struct EmsResult {
     pub sun: PartResult,
     /// The ST2 pinion.
     pub pinion: PartResult,
-    /// `D_sun / D_pinion` with the worse flank of each (infinite if the pinion takes none).
+    /// `D_sun / D_pinion` of pitting, each part's damage accounted as its life (worse flank or
+    /// summed flanks; infinite if the pinion takes none).
     pub damage_ratio: f64,
     /// Service life: the shorter of the two lives, km.
     pub service_life_km: f64,
     /// The part that limits it.
     pub limiting_part: String,
+    /// The failure mode of the limiting part that sets it.
+    pub limiting_mode: FailureMode,
+    /// The fatigue conventions the result was computed under.
+    pub conventions: Conventions,
+    /// How the parts' static strengths bounded the problem.
+    pub static_limits: StaticLimits,
+    /// Steps with no admissible control, driven with the least overload
+    /// ([`StaticLimits::BestAdmissible`]; 0 otherwise).
+    pub overload_steps: usize,
+    /// The largest stress over static strength among those steps (0 if none).
+    pub max_overload: f64,
     /// Wall-clock time of the strategy (stage tables excluded), s.
     pub runtime_s: f64,
     /// Wall-clock time of building the stage tables, s.

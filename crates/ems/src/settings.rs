@@ -1,5 +1,6 @@
 //! Settings of the problem and of the strategies: plain structs with defaults and `validate()`.
 
+use lifedrive_fatigue::{CurveOptions, MinerRule, StaticConvention};
 use serde::{Deserialize, Serialize};
 
 use crate::EmsError;
@@ -101,22 +102,215 @@ impl ShiftCost {
     }
 }
 
-/// How the problem is discretised: what the stage tables depend on.
+/// How the damage of a part's two flanks is accounted for, in its life and in the fatigue term
+/// of the stepwise cost.
+///
+/// Motoring loads the drive flanks, recuperation the coast flanks: different surfaces, each
+/// with its own damage.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum FlankAccounting {
+    /// The life of a part is set by its worse flank; the cost's fatigue term is eq. (14) with
+    /// each part's increment on whichever flank it loads. The default (the behaviour before
+    /// the conventions were settings); it mixes the two views.
+    #[default]
+    WorseFlankLife,
+    /// The worse flank throughout: the life as [`FlankAccounting::WorseFlankLife`], and the cost
+    /// balances flank by flank, `sum_f (dD_sun,f - dD_pinion,f)^2` (a step loading the sun's
+    /// drive flank and the pinion's coast flank costs `dD_sun^2 + dD_pinion^2`).
+    WorseFlank,
+    /// The paper's eqs. (8) and (14) as written: a part's damage is the sum over its flanks, in
+    /// the life and in the cost.
+    SummedFlanks,
+}
+
+impl FlankAccounting {
+    /// A short name (`worse-flank-life`, `worse-flank`, `summed-flanks`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::WorseFlankLife => "worse-flank-life",
+            Self::WorseFlank => "worse-flank",
+            Self::SummedFlanks => "summed-flanks",
+        }
+    }
+
+    /// Whether a part's life uses the sum of its flanks (otherwise the worse flank).
+    pub fn life_sums_flanks(self) -> bool {
+        matches!(self, Self::SummedFlanks)
+    }
+
+    /// The fatigue term of one step for increments `sun` on the flank of `sun_torque_nm`'s sign
+    /// and `pinion` on the flank of `pinion_torque_nm`'s sign.
+    #[inline]
+    pub fn step_term(
+        self,
+        sun: f64,
+        sun_torque_nm: f64,
+        pinion: f64,
+        pinion_torque_nm: f64,
+    ) -> f64 {
+        let opposite = (sun_torque_nm > 0.0 && pinion_torque_nm < 0.0)
+            || (sun_torque_nm < 0.0 && pinion_torque_nm > 0.0);
+        match self {
+            Self::WorseFlank if opposite => sun * sun + pinion * pinion,
+            _ => (sun - pinion) * (sun - pinion),
+        }
+    }
+}
+
+/// How `beta` relates to the length of a step.
+///
+/// Per step the battery energy and a damage increment both grow with the step length `dt`, so
+/// the squared increment grows as `dt^2`: summed over a cycle, the raw fatigue term scales with
+/// `dt` while the energy does not.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum BetaScaling {
+    /// `beta` multiplies the squared increments as they are (the paper, on 1 s steps). The
+    /// default.
+    #[default]
+    Raw,
+    /// `beta (1 s / dt)` multiplies them, so that `beta` keeps its meaning on other steps (the
+    /// same as [`BetaScaling::Raw`] on 1 s steps).
+    PerSecond,
+}
+
+impl BetaScaling {
+    /// A short name (`raw`, `per-second`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Raw => "raw",
+            Self::PerSecond => "per-second",
+        }
+    }
+
+    /// The factor applied to a step's squared increments.
+    #[inline]
+    pub fn factor(self, dt_s: f64) -> f64 {
+        match self {
+            Self::Raw => 1.0,
+            Self::PerSecond => 1.0 / dt_s,
+        }
+    }
+}
+
+/// The modelling conventions of the fatigue results: each a setting, each reported with every
+/// result.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Conventions {
+    /// Miner's rule below the knee, for both parts and both failure modes. Default elementary
+    /// (cycles below the knee still damage, which the optimiser must see: `docs/fatigue.md`).
+    pub miner: MinerRule,
+    /// Where the static limit of each S-N curve sits (and so the finite-life slope). Default
+    /// [`StaticConvention::ProportionalToEndurance`].
+    pub static_convention: StaticConvention,
+    /// Worse flank or summed flanks, in the life and the cost.
+    pub flanks: FlankAccounting,
+    /// Time-step scaling of `beta`.
+    pub beta_scaling: BetaScaling,
+}
+
+impl Conventions {
+    /// The S-N curve options of the fatigue crate.
+    pub fn curve_options(&self) -> CurveOptions {
+        CurveOptions {
+            miner: self.miner,
+            static_convention: self.static_convention,
+        }
+    }
+
+    /// A short label, `miner/static/flanks/beta` (e.g. `elementary/proportional/worse-flank-life/raw`).
+    pub fn label(&self) -> String {
+        format!(
+            "{}/{}/{}/{}",
+            miner_name(self.miner),
+            static_name(self.static_convention),
+            self.flanks.name(),
+            self.beta_scaling.name()
+        )
+    }
+}
+
+/// A short name of a Miner variant (`original`, `elementary`, `haibach`, `iso-long-life`).
+pub fn miner_name(rule: MinerRule) -> &'static str {
+    match rule {
+        MinerRule::Original => "original",
+        MinerRule::Elementary => "elementary",
+        MinerRule::Haibach => "haibach",
+        MinerRule::IsoLongLife => "iso-long-life",
+    }
+}
+
+/// A short name of a static convention (`proportional`, `iso-method-b`).
+pub fn static_name(convention: StaticConvention) -> &'static str {
+    match convention {
+        StaticConvention::ProportionalToEndurance => "proportional",
+        StaticConvention::UnityInfluenceFactors => "iso-method-b",
+    }
+}
+
+/// What happens to controls whose stress passes a part's static strength (flank: the pitting
+/// curve's static limit; root: the bending curve's, ISO 6336-3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum StaticLimits {
+    /// Such controls are infeasible in every strategy; a step with no admissible control is an
+    /// error naming the step (the default).
+    #[default]
+    Enforce,
+    /// As [`StaticLimits::Enforce`], but a step with no admissible control keeps the controls
+    /// of least overload (stress over limit) and the result reports the shortfall.
+    BestAdmissible,
+    /// No limit: stresses past the static strength still damage along the finite-life line
+    /// (the behaviour before the limits were part of the problem).
+    Ignore,
+}
+
+impl StaticLimits {
+    /// A short name (`enforce`, `best-admissible`, `ignore`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Enforce => "enforce",
+            Self::BestAdmissible => "best-admissible",
+            Self::Ignore => "ignore",
+        }
+    }
+}
+
+/// How the problem is discretised and which conventions it follows: what the stage tables
+/// depend on.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct EmsSettings {
     /// Step of EM1's torque grid, N m (default 4). At each stage the grid is every multiple of
     /// the step strictly inside EM1's torque limits at that speed, plus both limits.
     pub em1_step_nm: f64,
+    /// The fatigue conventions (Miner, static limit, flanks, `beta` scaling).
+    pub conventions: Conventions,
+    /// The parts' static strengths as bounds of the problem.
+    pub static_limits: StaticLimits,
 }
 
 impl Default for EmsSettings {
     fn default() -> Self {
-        Self { em1_step_nm: 4.0 }
+        Self {
+            em1_step_nm: 4.0,
+            conventions: Conventions::default(),
+            static_limits: StaticLimits::default(),
+        }
     }
 }
 
 impl EmsSettings {
+    /// The default settings with another EM1 grid step.
+    pub fn with_em1_step(em1_step_nm: f64) -> Self {
+        Self {
+            em1_step_nm,
+            ..Self::default()
+        }
+    }
+
     /// Checks every field.
     ///
     /// # Errors

@@ -16,9 +16,10 @@
 //! and the upper limit; stages whose limits are narrower than the widest pad the grid with
 //! infeasible entries, so that every stage has the same number of controls.
 
-use lifedrive_fatigue::{GearPart, StepDamage};
+use lifedrive_fatigue::{FailureMode, GearPart, StepDamage};
 use lifedrive_powertrain::{Infeasible, Speed4e, Speed4eAtSpeed, St2Gear, WheelRequest};
 
+use crate::settings::{BetaScaling, EmsSettings, FlankAccounting, StaticLimits};
 use crate::{EmsError, Shortfall};
 
 /// One (stage, control) of the tables: what the optimisers need, nothing more.
@@ -34,8 +35,19 @@ pub struct Entry {
     pub pinion_damage: f64,
     /// EM2 torque of this control, N m (0 in neutral): its sign gives the pinion's flank.
     pub em2_torque_nm: f64,
+    /// Root-bending damage increment of the ST1 sun (0 if bending is not modelled).
+    pub sun_bending: f64,
+    /// Root-bending damage increment of the ST2 pinion (0 if bending is not modelled).
+    pub pinion_bending: f64,
+    /// The fatigue term of the stepwise cost, without `beta`: eq. (14)'s squared difference
+    /// under the settings' flank accounting, times the `beta` time-step factor.
+    pub fatigue_sq: f64,
+    /// The static limits this control passes ([`Stage::limit_bound`]'s bits; 0 when the
+    /// limits are ignored). Such a control is infeasible, unless no control of the stage was
+    /// admissible and the settings keep the least overload ([`Stage::overload`]).
+    pub over_limits: u8,
     /// Whether the control is on the Pareto front of its ST2 position in (energy,
-    /// `(dD_sun - dD_pinion)^2`): no other control of the same position is at least as good in
+    /// `fatigue_sq`): no other control of the same position is at least as good in
     /// both (ties go to the lower index). Only these can be optimal for the stepwise cost, for
     /// any `beta >= 0` and any state, because the shift cost and the next state depend on the
     /// position alone.
@@ -50,6 +62,10 @@ impl Entry {
         sun_damage: 0.0,
         pinion_damage: 0.0,
         em2_torque_nm: 0.0,
+        sun_bending: 0.0,
+        pinion_bending: 0.0,
+        fatigue_sq: 0.0,
+        over_limits: 0,
         pareto: false,
     };
 
@@ -172,9 +188,25 @@ pub struct Stage {
     pub em2_kinetic_j: [f64; 3],
     /// One entry per control (see the module docs for the order).
     pub entries: Vec<Entry>,
+    /// The static limits that made a control on the stage's Pareto front (energy, fatigue term)
+    /// inadmissible, a control some weight `beta` might have chosen without the limits: bits [`Stage::SUN_FLANK`], [`Stage::SUN_ROOT`], [`Stage::PINION_FLANK`],
+    /// [`Stage::PINION_ROOT`].
+    pub limit_bound: u8,
+    /// When no control was admissible and the least overload was kept: its stress over the
+    /// static strength (> 1); 0 otherwise.
+    pub overload: f64,
 }
 
 impl Stage {
+    /// [`Stage::limit_bound`] bit: the ST1 sun's flank static strength.
+    pub const SUN_FLANK: u8 = 1;
+    /// [`Stage::limit_bound`] bit: the ST1 sun's root static strength.
+    pub const SUN_ROOT: u8 = 2;
+    /// [`Stage::limit_bound`] bit: the ST2 pinion's flank static strength.
+    pub const PINION_FLANK: u8 = 4;
+    /// [`Stage::limit_bound`] bit: the ST2 pinion's root static strength.
+    pub const PINION_ROOT: u8 = 8;
+
     /// Number of feasible controls.
     pub fn feasible_count(&self) -> usize {
         self.entries.iter().filter(|e| e.is_feasible()).count()
@@ -246,6 +278,11 @@ pub(crate) struct StageBuilder<'a> {
     slice: Speed4eAtSpeed<'a>,
     sun: &'a StepDamage,
     pinion: &'a StepDamage,
+    sun_root: Option<&'a StepDamage>,
+    pinion_root: Option<&'a StepDamage>,
+    flanks: FlankAccounting,
+    beta_scaling: BetaScaling,
+    limits: StaticLimits,
     /// Multiples of the grid step within EM1's absolute limits, ascending.
     multiples: Vec<f64>,
     layout: ControlLayout,
@@ -262,8 +299,9 @@ impl<'a> StageBuilder<'a> {
         model: &'a Speed4e,
         sun: &'a GearPart,
         pinion: &'a GearPart,
-        em1_step_nm: f64,
+        settings: &EmsSettings,
     ) -> Result<Self, EmsError> {
+        let em1_step_nm = settings.em1_step_nm;
         let em1 = model.em1();
         let lo = em1.min_torque_nm().min_y();
         let hi = em1.max_torque_nm().max_y();
@@ -283,6 +321,11 @@ impl<'a> StageBuilder<'a> {
             slice: model.at_wheel_speed(0.0)?,
             sun: sun.pitting_step(),
             pinion: pinion.pitting_step(),
+            sun_root: sun.bending().map(|b| b.step()),
+            pinion_root: pinion.bending().map(|b| b.step()),
+            flanks: settings.conventions.flanks,
+            beta_scaling: settings.conventions.beta_scaling,
+            limits: settings.static_limits,
             multiples,
             layout,
             em2_inertia_kg_m2: model.em2().rotor_inertia_kg_m2(),
@@ -344,16 +387,36 @@ impl<'a> StageBuilder<'a> {
             .em1_torque_for_wheel_torque(torque + self.slice.neutral_drag_torque_nm());
         let neutral_torque = closing.max(t_min);
         let (sun, pinion, slice) = (self.sun, self.pinion, &self.slice);
+        let (sun_root, pinion_root) = (self.sun_root, self.pinion_root);
+        let flanks = self.flanks;
+        let scale = self.beta_scaling.factor(dt_s);
+        let check = self.limits != StaticLimits::Ignore;
         let mut eval = |c: usize, t: f64, gear: St2Gear, entries: &mut [Entry]| match slice
             .operating_point(torque, t, gear)
         {
             Ok(p) => {
+                let (t1, w1) = (p.em1.torque_nm, p.em1.speed_rad_s);
+                let (t2, w2) = (p.em2.torque_nm, p.em2.speed_rad_s);
+                let sd = sun.increment(t1, w1, dt_s);
+                let pd = pinion.increment(t2, w2, dt_s);
+                let bending = |s: Option<&StepDamage>, t: f64, w: f64| {
+                    s.map_or(0.0, |s| s.increment(t, w, dt_s))
+                };
+                let over_limits = if check {
+                    over_bits(sun, sun_root, t1, pinion, pinion_root, t2)
+                } else {
+                    0
+                };
                 entries[c] = Entry {
                     em1_torque_nm: t,
                     energy_j: p.battery_power_w() * dt_s,
-                    sun_damage: sun.increment(p.em1.torque_nm, p.em1.speed_rad_s, dt_s),
-                    pinion_damage: pinion.increment(p.em2.torque_nm, p.em2.speed_rad_s, dt_s),
-                    em2_torque_nm: p.em2.torque_nm,
+                    sun_damage: sd,
+                    pinion_damage: pd,
+                    em2_torque_nm: t2,
+                    sun_bending: bending(sun_root, t1, w1),
+                    pinion_bending: bending(pinion_root, t2, w2),
+                    fatigue_sq: scale * flanks.step_term(sd, t1, pd, t2),
+                    over_limits,
                     pareto: false,
                 };
                 feasible += 1;
@@ -385,6 +448,22 @@ impl<'a> StageBuilder<'a> {
             points += j as u64;
         }
         self.operating_points += points;
+        out.limit_bound = 0;
+        out.overload = 0.0;
+        if feasible > 0 && check && out.entries.iter().any(|e| e.over_limits != 0) {
+            // Which limits cut the stage's front: a control some weight might have chosen.
+            mark_pareto(&mut out.entries, n, &mut self.scratch);
+            out.limit_bound = 0;
+            for e in out.entries.iter_mut() {
+                if e.pareto {
+                    out.limit_bound |= e.over_limits;
+                }
+                e.pareto = false;
+            }
+            if let Some(shortfall) = self.apply_limits(out) {
+                return Ok(Some(shortfall));
+            }
+        }
         if feasible > 0 {
             mark_pareto(&mut out.entries, n, &mut self.scratch);
             return Ok(None);
@@ -400,6 +479,61 @@ impl<'a> StageBuilder<'a> {
         Ok(Some(self.torque_shortfall(request)?))
     }
 
+    /// Makes the controls past a static limit infeasible. If
+    /// none is admissible: the shortfall of the least overload ([`StaticLimits::Enforce`]), or
+    /// that control kept ([`StaticLimits::BestAdmissible`]).
+    fn apply_limits(&self, out: &mut Stage) -> Option<Shortfall> {
+        let admissible = out
+            .entries
+            .iter()
+            .filter(|e| e.is_feasible() && e.over_limits == 0)
+            .count();
+        if admissible > 0 {
+            for e in out.entries.iter_mut().filter(|e| e.over_limits != 0) {
+                e.energy_j = f64::INFINITY;
+            }
+            return None;
+        }
+        // No admissible control: find the least overload (two passes, no allocation).
+        let mut least: Option<(f64, Shortfall)> = None;
+        for e in out.entries.iter().filter(|e| e.is_feasible()) {
+            let r = self.overload(e.em1_torque_nm, e.em2_torque_nm);
+            if least.is_none_or(|l| r.0 < l.0) {
+                least = Some(r);
+            }
+        }
+        let (ratio, shortfall) = least?;
+        match self.limits {
+            StaticLimits::BestAdmissible => {
+                for e in out.entries.iter_mut() {
+                    if e.is_feasible() && self.overload(e.em1_torque_nm, e.em2_torque_nm).0 > ratio
+                    {
+                        e.energy_j = f64::INFINITY;
+                    }
+                }
+                out.overload = ratio;
+                None
+            }
+            _ => {
+                for e in out.entries.iter_mut() {
+                    e.energy_j = f64::INFINITY;
+                }
+                Some(shortfall)
+            }
+        }
+    }
+
+    /// The highest stress over static strength of a control (EM1 torque `t1`, EM2 torque
+    /// `t2`), with the limit it passes most.
+    fn overload(&self, t1: f64, t2: f64) -> (f64, Shortfall) {
+        overload(
+            [self.sun, self.pinion],
+            [self.sun_root, self.pinion_root],
+            t1,
+            t2,
+        )
+    }
+
     /// The most torque the motors give at the request's speed, and what is missing.
     fn torque_shortfall(&self, request: &WheelRequest) -> Result<Shortfall, EmsError> {
         let available_nm = available_torque_nm(self.model, &self.slice, request.speed_rad_s, true);
@@ -409,6 +543,76 @@ impl<'a> StageBuilder<'a> {
             shortfall_nm: request.torque_nm - available_nm,
         })
     }
+}
+
+/// The highest stress over static strength of torques `t1` on the sun and `t2` on the pinion
+/// (flank steps `flank`, root steps `root`, sun first), with the limit passed most.
+pub(crate) fn overload(
+    flank: [&StepDamage; 2],
+    root: [Option<&StepDamage>; 2],
+    t1: f64,
+    t2: f64,
+) -> (f64, Shortfall) {
+    let mut worst = (
+        0.0,
+        Shortfall::StaticLimit {
+            part: 0,
+            mode: FailureMode::Pitting,
+            stress_mpa: 0.0,
+            limit_mpa: f64::INFINITY,
+        },
+    );
+    let modes = [
+        (0u8, FailureMode::Pitting, Some(flank[0]), t1),
+        (0, FailureMode::Bending, root[0], t1),
+        (1, FailureMode::Pitting, Some(flank[1]), t2),
+        (1, FailureMode::Bending, root[1], t2),
+    ];
+    for (part, mode, step, t) in modes {
+        let Some(step) = step else { continue };
+        let stress_mpa = step.stress_mpa(t);
+        let limit_mpa = step.curve().static_limit_mpa();
+        let r = stress_mpa / limit_mpa;
+        if r > worst.0 {
+            worst = (
+                r,
+                Shortfall::StaticLimit {
+                    part,
+                    mode,
+                    stress_mpa,
+                    limit_mpa,
+                },
+            );
+        }
+    }
+    worst
+}
+
+/// The [`Stage::limit_bound`] bits of the static limits that torques `t1` (sun) and `t2`
+/// (pinion) pass.
+#[inline]
+fn over_bits(
+    sun: &StepDamage,
+    sun_root: Option<&StepDamage>,
+    t1: f64,
+    pinion: &StepDamage,
+    pinion_root: Option<&StepDamage>,
+    t2: f64,
+) -> u8 {
+    let mut bits = 0;
+    if sun.is_overload(t1) {
+        bits |= Stage::SUN_FLANK;
+    }
+    if sun_root.is_some_and(|r| r.is_overload(t1)) {
+        bits |= Stage::SUN_ROOT;
+    }
+    if pinion.is_overload(t2) {
+        bits |= Stage::PINION_FLANK;
+    }
+    if pinion_root.is_some_and(|r| r.is_overload(t2)) {
+        bits |= Stage::PINION_ROOT;
+    }
+    bits
 }
 
 /// Marks the Pareto front of each ST2 position in (energy, squared damage difference).
@@ -425,10 +629,7 @@ fn mark_pareto(entries: &mut [Entry], n: usize, scratch: &mut Vec<(f64, f64, usi
     if let Some(neutral) = entries.first_mut() {
         neutral.pareto = neutral.is_feasible();
     }
-    let key = |e: &Entry| {
-        let dd = e.damage_difference();
-        (e.energy_j, dd * dd)
-    };
+    let key = |e: &Entry| (e.energy_j, e.fatigue_sq);
     // `a` dominates `b` weakly: no worse in both.
     let dominates = |a: (f64, f64), b: (f64, f64)| a.0 <= b.0 && a.1 <= b.1;
     for base in [1, 1 + n] {
@@ -515,6 +716,7 @@ mod tests {
             energy_j: if feasible { energy_j } else { f64::INFINITY },
             sun_damage: dd.max(0.0),
             pinion_damage: (-dd).max(0.0),
+            fatigue_sq: dd * dd,
             ..Entry::INFEASIBLE
         }
     }

@@ -107,13 +107,11 @@ fn bad_settings_and_weights() {
     let root = common::root();
     let dir = format!("{root}/maps/speed4e");
     assert_eq!(
-        message(Ems::from_dir(&dir, EmsSettings { em1_step_nm: 0.0 })),
+        message(Ems::from_dir(&dir, EmsSettings::with_em1_step(0.0))),
         "`em1_step_nm` = 0 is invalid: expected finite and > 0"
     );
     assert_eq!(
-        message(ems().with_settings(EmsSettings {
-            em1_step_nm: f64::NAN
-        })),
+        message(ems().with_settings(EmsSettings::with_em1_step(f64::NAN))),
         "`em1_step_nm` = NaN is invalid: expected finite and > 0"
     );
     let t = short_tables();

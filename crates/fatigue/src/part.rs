@@ -502,6 +502,21 @@ impl GearPart {
     pub fn recorder(&self) -> PartRecorder<'_> {
         PartRecorder::new(self)
     }
+
+    /// The same part with the Miner variant and static convention of `options` for both
+    /// failure modes (pitting and, if modelled, root bending): a study's convention applied to
+    /// the part as specified.
+    ///
+    /// # Errors
+    /// As [`GearPart::from_spec`].
+    pub fn with_curve_options(&self, options: CurveOptions) -> Result<Self, Error> {
+        let mut spec = self.spec.clone();
+        spec.pitting.curve = options;
+        if let Some(b) = spec.bending.as_mut() {
+            b.curve = options;
+        }
+        Self::from_spec(&spec)
+    }
 }
 
 /// What one failure mode of a part has accumulated.

@@ -79,7 +79,72 @@ pub(crate) fn all(study: &Study, out: &Path) -> Result<Vec<Written>> {
         fig7(study, out)?,
         fig8(study, out)?,
         fig9(study, out)?,
+        sensitivity_figure(study, out)?,
     ])
+}
+
+/// The sensitivity study: life gain against energy cost at `beta_14`, one point per convention
+/// set, the paper's point marked.
+fn sensitivity_figure(study: &Study, out: &Path) -> Result<Written> {
+    let mut t = Table::new(&[
+        "set",
+        "conventions",
+        "beta14_life_gain_pct",
+        "beta14_energy_cost_pct",
+        "best_p",
+        "best_life_gain_pct",
+        "best_energy_cost_pct",
+        "onset_p",
+        "calibrated",
+    ]);
+    let mut worse = Vec::new();
+    let mut summed = Vec::new();
+    for (i, o) in study.sensitivity.outcomes.iter().enumerate() {
+        let point = (o.beta14.energy_cost_pct, o.beta14.life_gain_pct.max(1e-3));
+        if o.conventions.flanks.life_sums_flanks() {
+            summed.push(point);
+        } else {
+            worse.push(point);
+        }
+        t.push(vec![
+            i.to_string(),
+            o.conventions.label(),
+            s(o.beta14.life_gain_pct),
+            s(o.beta14.energy_cost_pct),
+            o.best.p.to_string(),
+            s(o.best.life_gain_pct),
+            s(o.best.energy_cost_pct),
+            o.onset_p.map_or_else(String::new, |p| p.to_string()),
+            o.calibration.reached.to_string(),
+        ]);
+    }
+    let (pl, pe) = lifedrive_ems::PAPER_BETA14_GAIN_PCT;
+    let svg = figure((720, 520), 1, 1, |_, area| {
+        chart(
+            area,
+            "beta_14 against beta_1, one point per convention set",
+            &Axis::linear("energy cost, %"),
+            &Axis::log("service-life gain, %"),
+            &[
+                Series::new("worse flank", worse.clone(), BLUE, Style::Points),
+                Series::new("summed flanks", summed.clone(), ORANGE, Style::Points),
+                Series::new(
+                    "the paper (+13.6 % / +1.7 %)",
+                    vec![(pe, pl)],
+                    RED,
+                    Style::Points,
+                ),
+            ],
+            UpperLeft,
+        )
+    })?;
+    save(
+        out,
+        "sensitivity",
+        &svg,
+        &t,
+        "life gain against energy cost at beta_14 per convention set, the paper's point in red",
+    )
 }
 
 /// Fig. 4: squared fatigue deviation and the damage of both parts against the energy, per beta.
@@ -97,15 +162,15 @@ fn fig4(study: &Study, out: &Path) -> Result<Written> {
     for (p, (r, _)) in study.sweep.iter().enumerate() {
         let e = r.energy_kwh_per_100km;
         dev.push((e, r.fatigue_deviation_sq));
-        sun.push((e, r.sun.damage.worst()));
-        pin.push((e, r.pinion.damage.worst()));
+        sun.push((e, r.sun.damage.accounted(r.conventions.flanks)));
+        pin.push((e, r.pinion.damage.accounted(r.conventions.flanks)));
         t.push(vec![
             p.to_string(),
             s(r.beta),
             s(e),
             s(r.fatigue_deviation_sq),
-            s(r.sun.damage.worst()),
-            s(r.pinion.damage.worst()),
+            s(r.sun.damage.accounted(r.conventions.flanks)),
+            s(r.pinion.damage.accounted(r.conventions.flanks)),
             s(r.service_life_km),
         ]);
     }

@@ -20,6 +20,7 @@ mod paths;
 mod plot;
 mod reproduce;
 mod road_load;
+mod sensitivity;
 mod study;
 mod sweep;
 
@@ -50,6 +51,8 @@ enum Command {
     SweepHorizon(sweep::HorizonSweepArgs),
     /// The whole study: Tables 2-3, the beta sweep, baselines, Figs. 4-9, into a directory.
     Reproduce(reproduce::Args),
+    /// Every fatigue convention set: recalibration, beta-sweep onset and gains, MPC against DP.
+    Sensitivity(sensitivity::Args),
 }
 
 fn main() -> ExitCode {
@@ -63,7 +66,7 @@ fn main() -> ExitCode {
         Err(e) if e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
             eprintln!(
                 "error: a command is required (road-load, dp, mpc, sweep-beta, sweep-horizon, \
-                 reproduce); see `speed4e --help`"
+                 reproduce, sensitivity); see `speed4e --help`"
             );
             return ExitCode::FAILURE;
         }
@@ -80,6 +83,7 @@ fn main() -> ExitCode {
         Command::SweepBeta(args) => sweep::run_beta(&args),
         Command::SweepHorizon(args) => sweep::run_horizon(&args),
         Command::Reproduce(args) => reproduce::run(&args),
+        Command::Sensitivity(args) => sensitivity::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

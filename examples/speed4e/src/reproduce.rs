@@ -25,6 +25,9 @@ pub(crate) struct Args {
     /// No progress bars.
     #[arg(long)]
     pub(crate) quiet: bool,
+    /// Threads for the sensitivity study over the convention sets.
+    #[arg(long, default_value_t = 2)]
+    pub(crate) threads: usize,
 }
 
 /// The paper's figures (Tao et al., Tables 2 and 3; WLTC, `m_c = 1`).
@@ -65,6 +68,7 @@ pub(crate) struct Study {
     pub(crate) baselines: Vec<Baseline>,
     pub(crate) horizons: Vec<(PredictorArg, Vec<(EmsResult, MpcSummary)>)>,
     pub(crate) fit: LineFit,
+    pub(crate) sensitivity: crate::sensitivity::Sensitivity,
     pub(crate) timings: Timings,
 }
 
@@ -84,6 +88,7 @@ pub(crate) struct Timings {
     pub(crate) table2_s: f64,
     pub(crate) baselines_s: f64,
     pub(crate) horizon_sweeps_s: f64,
+    pub(crate) sensitivity_s: f64,
     pub(crate) figures_and_files_s: f64,
     pub(crate) total_s: f64,
 }
@@ -109,7 +114,7 @@ fn mpc5(loaded: &Loaded, beta: f64) -> Result<(EmsResult, MpcSummary)> {
 }
 
 /// Runs every computation of the study.
-pub(crate) fn compute(problem: &ProblemArgs, quiet: bool) -> Result<Study> {
+pub(crate) fn compute(problem: &ProblemArgs, quiet: bool, threads: usize) -> Result<Study> {
     let started = Instant::now();
     let mut t = Timings::default();
     let mut lap = {
@@ -161,6 +166,8 @@ pub(crate) fn compute(problem: &ProblemArgs, quiet: bool) -> Result<Study> {
         .map(|(_, s)| (s.horizon as f64, s.base.runtime_s))
         .unzip();
     let fit = fit_line(&x, &y).context("fitting runtime = a + b m_p")?;
+    let sensitivity = crate::sensitivity::compute(&loaded, threads)?;
+    t.sensitivity_s = lap();
     t.total_s = started.elapsed().as_secs_f64();
     Ok(Study {
         loaded,
@@ -171,6 +178,7 @@ pub(crate) fn compute(problem: &ProblemArgs, quiet: bool) -> Result<Study> {
         baselines,
         horizons,
         fit,
+        sensitivity,
         timings: t,
     })
 }
@@ -258,6 +266,8 @@ struct SummaryJson<'a> {
     baselines: &'a [Baseline],
     horizon_sweeps: Vec<HorizonSweep<'a>>,
     runtime_fit: LineFit,
+    sensitivity: &'a [lifedrive_ems::SetOutcome],
+    sensitivity_closest: Option<usize>,
     timings: Timings,
     files: Vec<String>,
 }
@@ -274,7 +284,7 @@ pub(crate) fn run(args: &Args) -> Result<()> {
     let m = machine();
     let out = &args.out;
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
-    let mut study = compute(&args.problem, args.quiet)?;
+    let mut study = compute(&args.problem, args.quiet, args.threads)?;
     let written = figures::all(&study, out)?;
     let cal = calibration(&study);
     let table2 = table2(&study);
@@ -308,6 +318,8 @@ pub(crate) fn run(args: &Args) -> Result<()> {
             })
             .collect(),
         runtime_fit: study.fit,
+        sensitivity: &study.sensitivity.outcomes,
+        sensitivity_closest: study.sensitivity.closest,
         timings: study.timings,
         files,
     };
@@ -469,8 +481,8 @@ fn report(
             res.energy_kwh_per_100km,
             pct(res.energy_kwh_per_100km, b1.energy_kwh_per_100km),
             res.fatigue_deviation_sq,
-            res.sun.damage.worst(),
-            res.pinion.damage.worst(),
+            res.sun.damage.accounted(res.conventions.flanks),
+            res.pinion.damage.accounted(res.conventions.flanks),
             res.service_life_km,
             pct(res.service_life_km, b1.service_life_km),
             res.limiting_part,
@@ -580,6 +592,17 @@ fn report(
         "\nRuntimes are wall-clock over the whole cycle, the predicted stages' tables included; \
          `speed4e mpc --json` gives the per-solve mean, median, p99 and maximum (`solve_time_ms`)."
     );
+    parts_section(&mut r, s);
+    let _ = writeln!(
+        r,
+        "\n## Sensitivity to the fatigue conventions\n\nFor each set: the three knobs recalibrated \
+         (`crates/ems/src/sensitivity.rs`), the first `p` whose life differs from `beta_1`'s by more \
+         than 1 % (onset), the best `p`, life and energy at `beta_14` and the best `p` against \
+         `beta_1`, MPC (`m_p = 5`, exp-decay) against DP at `beta_14`, and the Cauchy-Schwarz \
+         bound `(D_sun - D_pinion)^2 / n` over the moving steps at `beta_1` \
+         (`docs/calibration.md`). Figure: `sensitivity.svg`.\n"
+    );
+    r.push_str(&crate::sensitivity::table(&s.sensitivity));
     let _ = writeln!(r, "\n## Calibration\n");
     let _ = writeln!(
         r,
@@ -627,6 +650,7 @@ fn report(
             "horizon sweeps (3 predictors x 15 horizons)",
             t.horizon_sweeps_s,
         ),
+        ("sensitivity (16 convention sets)", t.sensitivity_s),
         ("figures and files", t.figures_and_files_s),
         ("total", t.total_s),
     ] {
@@ -641,6 +665,65 @@ fn report(
         );
     }
     r
+}
+
+/// Per part at `beta_1`, `beta_14` and the best `p`: damage below the knee, peak stress
+/// against `S_D` and the static limit, steps at each limit, pitting and bending lives.
+fn parts_section(r: &mut String, s: &Study) {
+    let dp1 = s.dp(1);
+    let _ = writeln!(
+        r,
+        "\n## The parts: modes, limits and where the damage comes from\n\nConventions: `{}`, \
+         static limits `{}`.\n",
+        dp1.conventions.label(),
+        dp1.static_limits.name()
+    );
+    let _ = writeln!(
+        r,
+        "| p | part | mode | life km | damage below S_D | peak stress / S_D / static N/mm^2 | steps >= S_D | steps the static limit bound |"
+    );
+    let _ = writeln!(r, "|---|---|---|---|---|---|---|---|");
+    let mut ps = vec![1, 14];
+    if !ps.contains(&s.best_p) {
+        ps.push(s.best_p);
+    }
+    for p in ps {
+        let res = s.dp(p);
+        for part in [&res.sun, &res.pinion] {
+            let modes = [("pitting", Some(part.pitting)), ("bending", part.bending)];
+            for (name, m) in modes {
+                let Some(m) = m else { continue };
+                let bold = if part.limiting_mode
+                    == if name == "pitting" {
+                        lifedrive_ems::FailureMode::Pitting
+                    } else {
+                        lifedrive_ems::FailureMode::Bending
+                    } {
+                    "**"
+                } else {
+                    ""
+                };
+                let _ = writeln!(
+                    r,
+                    "| {p} | {} | {bold}{name}{bold} | {:.4e} | {:.1} % | {:.1} / {:.1} / {:.1} | {} | {} |",
+                    part.name,
+                    m.life_km,
+                    100.0 * m.below_knee_share,
+                    m.max_stress_mpa,
+                    m.endurance_mpa,
+                    m.static_limit_mpa,
+                    m.steps_above_knee,
+                    m.steps_limit_bound
+                );
+            }
+        }
+    }
+    let _ = writeln!(
+        r,
+        "\nA part's life is the shorter of its modes (bold); the service life is the shorter part's. \
+         Under elementary Miner most damage comes from stresses below `S_D`; under Miner original \
+         that share is zero (`speed4e dp --miner original`)."
+    );
 }
 
 fn row_compared(r: &mut String, c: &Compared) {

@@ -7,8 +7,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lifedrive_ems::{
-    DecayTable, Ems, EmsResult, EmsSettings, MpcOptions, Prediction, SpeedPrediction, StageTables,
-    paper_beta,
+    BetaScaling, Conventions, DecayTable, Ems, EmsResult, EmsSettings, FailureMode,
+    FlankAccounting, MinerRule, MpcOptions, PartResult, Prediction, SpeedPrediction, StageTables,
+    StaticConvention, StaticLimits, paper_beta,
 };
 use lifedrive_powertrain::{DriveCycle, Speed4e, Vehicle};
 use serde::Serialize;
@@ -26,6 +27,119 @@ pub(crate) struct ProblemArgs {
     /// `st2_pinion.ron`).
     #[arg(long, default_value = "maps/speed4e/vehicle.ron")]
     pub(crate) vehicle: PathBuf,
+    /// The fatigue conventions and the static limits.
+    #[command(flatten)]
+    pub(crate) conventions: ConventionArgs,
+}
+
+/// The fatigue conventions of a study (`EmsSettings::conventions`, `static_limits`).
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub(crate) struct ConventionArgs {
+    /// Miner's rule below the knee S_D (both parts, pitting and bending).
+    #[arg(long, value_enum, default_value_t = MinerArg::Elementary)]
+    pub(crate) miner: MinerArg,
+    /// Where the static limit of the S-N curves sits: proportional to S_D, or ISO 6336-2/-3
+    /// method B (influence factors 1 at the static point).
+    #[arg(long = "static", value_enum, default_value_t = StaticArg::Proportional)]
+    pub(crate) static_convention: StaticArg,
+    /// Flank accounting in the life and the cost's fatigue term.
+    #[arg(long, value_enum, default_value_t = FlanksArg::WorseFlankLife)]
+    pub(crate) flanks: FlanksArg,
+    /// Time-step scaling of beta: raw (the paper, on 1 s steps) or per second.
+    #[arg(long, value_enum, default_value_t = BetaScalingArg::Raw)]
+    pub(crate) beta_scaling: BetaScalingArg,
+    /// Controls past a part's static strength: infeasible (a step with none left is an
+    /// error), infeasible but the least overload kept where nothing else is left, or allowed.
+    #[arg(long, value_enum, default_value_t = LimitsArg::Enforce)]
+    pub(crate) static_limits: LimitsArg,
+}
+
+/// `--miner`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum MinerArg {
+    /// No damage below S_D.
+    Original,
+    /// The finite-life slope continues below S_D.
+    Elementary,
+    /// Slope 2 k - 1 below S_D.
+    Haibach,
+    /// The standard's declining long-life line (0.85 at 1e10 cycles).
+    IsoLongLife,
+}
+
+/// `--static`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum StaticArg {
+    /// Static limit = life factor times S_D.
+    Proportional,
+    /// ISO 6336 method B: influence factors 1 at the static point.
+    IsoMethodB,
+}
+
+/// `--flanks`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum FlanksArg {
+    /// Life from the worse flank, cost as eq. (14).
+    WorseFlankLife,
+    /// Worse flank in the life, flank by flank in the cost.
+    WorseFlank,
+    /// Summed flanks as eqs. (8) and (14).
+    SummedFlanks,
+}
+
+/// `--beta-scaling`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum BetaScalingArg {
+    /// beta as given (the paper, 1 s steps).
+    Raw,
+    /// beta per second of step.
+    PerSecond,
+}
+
+/// `--static-limits`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum LimitsArg {
+    /// Infeasible; a step with no admissible control is an error.
+    Enforce,
+    /// Infeasible; a step with none admissible keeps the least overload.
+    BestAdmissible,
+    /// No limit.
+    Ignore,
+}
+
+impl ConventionArgs {
+    /// The settings these flags ask for (the default EM1 grid).
+    pub(crate) fn settings(&self) -> EmsSettings {
+        EmsSettings {
+            conventions: Conventions {
+                miner: match self.miner {
+                    MinerArg::Original => MinerRule::Original,
+                    MinerArg::Elementary => MinerRule::Elementary,
+                    MinerArg::Haibach => MinerRule::Haibach,
+                    MinerArg::IsoLongLife => MinerRule::IsoLongLife,
+                },
+                static_convention: match self.static_convention {
+                    StaticArg::Proportional => StaticConvention::ProportionalToEndurance,
+                    StaticArg::IsoMethodB => StaticConvention::UnityInfluenceFactors,
+                },
+                flanks: match self.flanks {
+                    FlanksArg::WorseFlankLife => FlankAccounting::WorseFlankLife,
+                    FlanksArg::WorseFlank => FlankAccounting::WorseFlank,
+                    FlanksArg::SummedFlanks => FlankAccounting::SummedFlanks,
+                },
+                beta_scaling: match self.beta_scaling {
+                    BetaScalingArg::Raw => BetaScaling::Raw,
+                    BetaScalingArg::PerSecond => BetaScaling::PerSecond,
+                },
+            },
+            static_limits: match self.static_limits {
+                LimitsArg::Enforce => StaticLimits::Enforce,
+                LimitsArg::BestAdmissible => StaticLimits::BestAdmissible,
+                LimitsArg::Ignore => StaticLimits::Ignore,
+            },
+            ..EmsSettings::default()
+        }
+    }
 }
 
 /// The fatigue weight: raw `beta` or the index `p` of eq. (20).
@@ -65,7 +179,7 @@ impl ProblemArgs {
     pub(crate) fn load(&self) -> Result<Loaded> {
         let cycle_path = resolve(&self.cycle);
         let vehicle_path = resolve(&self.vehicle);
-        let ems = load_ems(&vehicle_path)?;
+        let ems = load_ems(&vehicle_path, self.conventions.settings())?;
         let cycle = DriveCycle::from_csv_file(&cycle_path)?;
         let tables = ems
             .stage_tables(&cycle)
@@ -75,10 +189,10 @@ impl ProblemArgs {
 }
 
 /// The EMS of a vehicle file, with the other components from its directory.
-pub(crate) fn load_ems(vehicle_path: &Path) -> Result<Ems> {
+pub(crate) fn load_ems(vehicle_path: &Path, settings: EmsSettings) -> Result<Ems> {
     let dir = vehicle_path.parent().unwrap_or(Path::new("."));
     let vehicle = Vehicle::from_ron_file(vehicle_path)?;
-    let ems = Ems::from_dir(dir, EmsSettings::default())?;
+    let ems = Ems::from_dir(dir, settings)?;
     let p = ems.powertrain();
     let powertrain = Speed4e::new(
         vehicle,
@@ -142,12 +256,24 @@ pub(crate) struct Summary {
     pub(crate) distance_km: f64,
     pub(crate) energy_kwh: f64,
     pub(crate) energy_kwh_per_100km: f64,
-    /// Pitting damage per cycle, the worse flank of each part.
+    /// Pitting damage per cycle of each part, accounted as its life (worse or summed flanks).
     pub(crate) damage_per_cycle: PerPart,
     /// `null` for a part that takes no damage (infinite life).
     pub(crate) fatigue_life_km: PerPart,
     pub(crate) service_life_km: f64,
     pub(crate) limiting_part: String,
+    /// The failure mode (`Pitting`, `Bending`) of the limiting part that sets the life.
+    pub(crate) limiting_mode: FailureMode,
+    /// The fatigue conventions of the run.
+    pub(crate) conventions: Conventions,
+    /// How the static strengths bounded the problem.
+    pub(crate) static_limits: StaticLimits,
+    /// Steps with no admissible control driven with the least overload, and its worst ratio.
+    pub(crate) overload_steps: usize,
+    pub(crate) max_overload: f64,
+    /// Per part: pitting and bending damage, lives, peak stress against S_D and the static
+    /// strength, the share of damage from below S_D and the steps at each limit.
+    pub(crate) parts: Parts,
     pub(crate) shifts: usize,
     /// Wall-clock time of the strategy, stage tables excluded, s.
     pub(crate) runtime_s: f64,
@@ -155,8 +281,17 @@ pub(crate) struct Summary {
     pub(crate) tables_s: f64,
     /// `sum_k (dD_sun,k - dD_pinion,k)^2` (eq. 14 over the cycle).
     pub(crate) fatigue_deviation_sq: f64,
-    /// `D_sun / D_pinion`, worse flanks.
+    /// The cost's fatigue term over the cycle (flank accounting and beta scaling applied).
+    pub(crate) fatigue_term: f64,
+    /// `D_sun / D_pinion`, accounted as the lives.
     pub(crate) damage_ratio: f64,
+}
+
+/// The two parts' details.
+#[derive(Debug, Clone, Serialize)]
+pub(crate) struct Parts {
+    pub(crate) st1_sun: PartResult,
+    pub(crate) st2_pinion: PartResult,
 }
 
 impl Summary {
@@ -169,8 +304,8 @@ impl Summary {
             energy_kwh: r.energy_kwh,
             energy_kwh_per_100km: r.energy_kwh_per_100km,
             damage_per_cycle: PerPart {
-                st1_sun: r.sun.damage.worst(),
-                st2_pinion: r.pinion.damage.worst(),
+                st1_sun: r.sun.damage.accounted(r.conventions.flanks),
+                st2_pinion: r.pinion.damage.accounted(r.conventions.flanks),
             },
             fatigue_life_km: PerPart {
                 st1_sun: r.sun.life_km,
@@ -178,10 +313,20 @@ impl Summary {
             },
             service_life_km: r.service_life_km,
             limiting_part: r.limiting_part.clone(),
+            limiting_mode: r.limiting_mode,
+            conventions: r.conventions,
+            static_limits: r.static_limits,
+            overload_steps: r.overload_steps,
+            max_overload: r.max_overload,
+            parts: Parts {
+                st1_sun: r.sun.clone(),
+                st2_pinion: r.pinion.clone(),
+            },
             shifts: r.shift_count,
             runtime_s: r.runtime_s,
             tables_s: r.tables_s,
             fatigue_deviation_sq: r.fatigue_deviation_sq,
+            fatigue_term: r.fatigue_term,
             damage_ratio: r.damage_ratio,
         }
     }
