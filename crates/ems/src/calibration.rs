@@ -101,7 +101,8 @@ pub struct CalibrationReport {
     pub result: EmsResult,
     /// Rounds over the three knobs (the last one moved none beyond the tolerance).
     pub rounds: usize,
-    /// Every evaluation, in order.
+    /// Every DP run of the search, in order (a knob set is run once; the final result's run
+    /// is not included).
     pub history: Vec<CalibrationStep>,
     /// Knobs whose target lies beyond their bracket: each was set to the bracket end nearer the
     /// target, and its response misses the target by what the bracket allows.
@@ -190,24 +191,41 @@ pub fn calibrate(
     let tol = targets.relative_tolerance;
     let mut rounds = 0;
     let mut clamped = Vec::new();
+    // The three responses of every knob set run so far: a knob set is never run twice.
+    let mut seen: Vec<(Knobs, [f64; 3])> = Vec::new();
     loop {
         rounds += 1;
         let mut moved = false;
         for (knob, &(name, target, (lo, hi))) in responses.iter().enumerate() {
-            let eval = |value: f64, history: &mut Vec<CalibrationStep>| {
+            let mut eval = |value: f64, history: &mut Vec<CalibrationStep>| {
                 let mut k = knobs;
                 set(&mut k, knob, value);
-                let r = dp_on(&with_knobs(ems, &k)?, cycle, &weights)?;
-                let response = response(&r, knob);
-                history.push(CalibrationStep {
-                    knob,
-                    value,
-                    response,
-                });
-                Ok::<f64, EmsError>(response)
+                let all = match seen.iter().find(|(s, _)| *s == k) {
+                    Some((_, all)) => *all,
+                    None => {
+                        let r = dp_on(&with_knobs(ems, &k)?, cycle, &weights)?;
+                        let all = [response(&r, 0), response(&r, 1), response(&r, 2)];
+                        seen.push((k, all));
+                        history.push(CalibrationStep {
+                            knob,
+                            value,
+                            response: all[knob],
+                        });
+                        all
+                    }
+                };
+                Ok::<f64, EmsError>(all[knob])
             };
-            let current = eval(get(&knobs, knob), &mut history)?;
+            let at = get(&knobs, knob);
+            let current = eval(at, &mut history)?;
             if ((current - target) / target).abs() <= tol {
+                continue;
+            }
+            // At a bracket end with the target beyond it: clamped (the response rises).
+            if (at == hi && current < target) || (at == lo && current > target) {
+                if !clamped.iter().any(|c| c == name) {
+                    clamped.push(name.to_owned());
+                }
                 continue;
             }
             let (f_lo, f_hi) = (eval(lo, &mut history)?, eval(hi, &mut history)?);
@@ -241,7 +259,7 @@ pub fn calibrate(
                 if (f - target).abs() < (best.1 - target).abs() {
                     best = (m, f);
                 }
-                if ((f - target) / target).abs() <= tol || (b.0 - a.0) <= 1e-9 * b.0.abs() {
+                if ((f - target) / target).abs() <= tol || (b.0 - a.0) <= 1e-6 * b.0.abs() {
                     break;
                 }
                 if f < target {

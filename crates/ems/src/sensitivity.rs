@@ -190,12 +190,26 @@ pub fn sensitivity_set(
     };
     let base = ems.with_settings(settings)?;
     let targets = &options.targets;
+    let clamped_names = [
+        "mass_kg",
+        "st1_sun.face_width_mm",
+        "st2_pinion.face_width_mm",
+    ];
     let (knobs, misses, runs) =
         match calibrate(&base, cycle, &options.weights, targets, &options.brackets) {
             Ok(report) => {
                 let misses = report
                     .clamped
                     .iter()
+                    .filter(|k| {
+                        // The mass sits at the top of its physical range with the energy within
+                        // 2 % of the paper's (docs/calibration.md): accepted.
+                        *k != "mass_kg"
+                            || (report.result.energy_kwh_per_100km / targets.energy_kwh_per_100km
+                                - 1.0)
+                                .abs()
+                                > 0.02
+                    })
                     .map(|k| format!("{k}: the target lies beyond the bracket"))
                     .collect();
                 (report.knobs, misses, report.history.len() + 1)
@@ -224,19 +238,25 @@ pub fn sensitivity_set(
         // The energy may sit at the mass bracket's end (2 % allowed, docs/calibration.md).
         let allowed = if name == "energy" { 0.02 } else { 10.0 * tol };
         let within = ((got - want) / want).abs() <= allowed;
-        if !within && !misses.iter().any(|m| m.contains(name)) {
+        if !within {
+            let knob = clamped_names[match name {
+                "energy" => 0,
+                "service life" => 1,
+                _ => 2,
+            }];
+            let why = if misses.iter().any(|m| m.starts_with(knob)) {
+                "at the bracket's end"
+            } else {
+                "the response jumps across the target: it is not continuous in the knob (the \
+                 damage comes from a few steps above the knee)"
+            };
             misses.push(format!(
-                "{name}: {got:.4e} against the target {want:.4e} ({:+.2} %)",
+                "{name}: {got:.4e} against the target {want:.4e} ({:+.2} %), {why}",
                 pct(got, want)
             ));
         }
     }
-    // The mass bracket is physical: a clamped mass within 2 % of the energy target counts as
-    // reached (the default problem's own calibration, docs/calibration.md).
-    let reached = misses.iter().all(|m| {
-        m.starts_with("mass_kg")
-            && ((b1.energy_kwh_per_100km / targets.energy_kwh_per_100km) - 1.0).abs() <= 0.02
-    });
+    let reached = misses.is_empty();
     let gain = |p: usize| Gain {
         p,
         life_gain_pct: pct(sweep[p].service_life_km, b1.service_life_km),

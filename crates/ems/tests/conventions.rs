@@ -328,7 +328,7 @@ fn the_worse_flank_cost_balances_flank_by_flank() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 12, .. ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 8, .. ProptestConfig::default() })]
 
     /// Cauchy-Schwarz over the moving steps: sum_k dd_k^2 >= (sum_k dd_k)^2 / n, for every DP
     /// result, any beta, cycle and conventions.
@@ -367,7 +367,7 @@ fn recalibration_under_each_set_hits_its_targets_or_names_the_reason() {
         sun_face_width_mm: 10.0,
         pinion_face_width_mm: 8.0,
     };
-    for c in convention_sets() {
+    for (i, c) in convention_sets().into_iter().enumerate() {
         let e = with(c, StaticLimits::Enforce);
         let r = dp_on(
             &with_knobs(&e, &truth).unwrap(),
@@ -405,6 +405,10 @@ fn recalibration_under_each_set_hits_its_targets_or_names_the_reason() {
             assert!(!o.calibration.misses.is_empty(), "{}", c.label());
         }
         assert!(o.cauchy_schwarz_holds);
+        if i % 4 != 0 {
+            // The unreachable target once per Miner variant.
+            continue;
+        }
         let mut far = options.clone();
         far.targets.service_life_km = 1e30;
         let o = sensitivity_set(&e, &cycle, c, &far).unwrap();

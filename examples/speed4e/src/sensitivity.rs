@@ -108,6 +108,17 @@ pub(crate) fn run(args: &Args) -> Result<()> {
     Ok(())
 }
 
+/// A percentage with its sign, `infinite` (a life that becomes infinite) or `n/a`.
+fn pc(v: f64, digits: usize) -> String {
+    if v.is_nan() {
+        "n/a".to_owned()
+    } else if v.is_infinite() {
+        "infinite".to_owned()
+    } else {
+        format!("{v:+.digits$} %")
+    }
+}
+
 fn opt_p(p: Option<usize>) -> String {
     p.map_or_else(|| "none".to_owned(), |p| p.to_string())
 }
@@ -141,19 +152,19 @@ pub(crate) fn table(s: &Sensitivity) -> String {
         let cs = &o.cauchy_schwarz_beta1;
         let _ = writeln!(
             r,
-            "| {bold}{i}{bold} | {} | {} | {} | {cal} | {:.3e} | {} | {} | {:+.1} % / {:+.2} % | {:+.1} % / {:+.2} % | {:+.2} % / {:+.1} % | {:.2e} | {:.2e} ({}) |",
+            "| {bold}{i}{bold} | {} | {} | {} | {cal} | {:.3e} | {} | {} | {} / {} | {} / {} | {} / {} | {:.2e} | {:.2e} ({}) |",
             miner_name(c.miner),
             static_name(c.static_convention),
             c.flanks.name(),
             o.calibration.service_life_km,
             opt_p(o.onset_p),
             o.best.p,
-            o.beta14.life_gain_pct,
-            o.beta14.energy_cost_pct,
-            o.best.life_gain_pct,
-            o.best.energy_cost_pct,
-            o.mpc_energy_gap_pct,
-            o.mpc_life_gap_pct,
+            pc(o.beta14.life_gain_pct, 1),
+            pc(o.beta14.energy_cost_pct, 2),
+            pc(o.best.life_gain_pct, 1),
+            pc(o.best.energy_cost_pct, 2),
+            pc(o.mpc_energy_gap_pct, 2),
+            pc(o.mpc_life_gap_pct, 1),
             cs.sum_sq,
             cs.bound,
             if o.cauchy_schwarz_holds {
