@@ -135,7 +135,7 @@ fn sensitivity_figure(study: &Study, out: &Path) -> Result<Written> {
                     Style::Points,
                 ),
             ],
-            UpperLeft,
+            plotters::chart::SeriesLabelPosition::LowerLeft,
         )
     })?;
     save(
