@@ -115,10 +115,11 @@ impl StagePredictor<'_> {
 }
 
 impl Predictor<Stage> for StagePredictor<'_> {
-    fn predict(&mut self, step: usize, known: &[Stage], out: &mut [Stage]) {
+    fn predict(&mut self, _step: usize, known: &[Stage], out: &mut [Stage]) {
         match self.mode {
             Mode::PerfectPreview => {
-                for (o, s) in out.iter_mut().zip(known.iter().skip(step)) {
+                // An oracle sees the true stages from the current step on.
+                for (o, s) in out.iter_mut().zip(known) {
                     o.clone_from(s);
                 }
             }

@@ -1,84 +1,82 @@
-//! The receding-horizon loop.
+//! The steppable receding-horizon controller.
 
-use std::ops::ControlFlow;
 use std::time::Instant;
 
 use lifedrive_dp::{
     DpError, FinalConstraint, ForwardMode, Model, NoTerminalCost, Problem, Solution, Solver,
-    Status, Storage, Trajectory,
+    Status, Storage, TerminalCost, Trajectory,
 };
 
 use crate::error::setting;
+use crate::history::History;
 use crate::{
-    ClosedLoop, Fallback, FallbackReason, ModelPlant, MpcError, MpcSettings, PlanFollowing, Plant,
-    Predictor, RunStatus, StepStatus, TerminalSchedule,
+    Fallback, FallbackReason, MpcError, MpcSettings, PlanFollowing, Predictor, RunStatus,
+    StepStatus, TerminalSchedule,
 };
 
-/// What an [`MpcObserver`] is told after each closed-loop step.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[non_exhaustive]
-pub struct StepProgress {
-    /// The step just applied (`0..steps`).
-    pub step: usize,
-    /// Steps in the run.
-    pub steps: usize,
-    /// Solves so far (horizon and fallback).
-    pub solves: usize,
-    /// Fallbacks so far.
-    pub fallbacks: usize,
-    /// `(state, control)` evaluations so far.
-    pub evaluations: u64,
-    /// Realised stage costs so far.
-    pub cost_so_far: f64,
-}
-
-/// A progress and cancellation hook, called once per closed-loop step (a command-line tool turns
-/// it into a progress bar). Returning `ControlFlow::Break(())` ends the run with
-/// [`RunStatus::Cancelled`]; the trajectory so far is kept.
+/// A receding-horizon controller around the DP engine (the paper's section 3.3, Fig. 3), built
+/// once and then stepped by a caller that owns the clock and the plant.
 ///
-/// Any `FnMut(&StepProgress) -> ControlFlow<()>` closure is an observer.
-pub trait MpcObserver {
-    /// Called after step `progress.step` has been applied to the plant.
-    fn step_done(&mut self, progress: &StepProgress) -> ControlFlow<()>;
-}
-
-impl<F: FnMut(&StepProgress) -> ControlFlow<()>> MpcObserver for F {
-    fn step_done(&mut self, progress: &StepProgress) -> ControlFlow<()> {
-        self(progress)
-    }
-}
-
-/// A receding-horizon controller around the DP engine (the paper's section 3.3, Fig. 3).
+/// At every step `j` [`Mpc::step`] (or [`Mpc::step_with`])
 ///
-/// At every step `j` of a run over `N` true inputs it
+/// 1. records the measured input in a bounded history and predicts the inputs of steps
+///    `j..j + h` with a [`Predictor`], where `h = m_p`, or `min(m_p, N - j)` when the run's length
+///    `N` was given to [`Mpc::start`] (the end-of-run policy: no horizon looks past the last
+///    step, and the last `m_p` steps are solved to the end of the run);
+/// 2. solves the `h`-stage problem with the DP engine, ending on the terminal cost of its end
+///    step ([`TerminalSchedule`]);
+/// 3. returns the optimal first control, re-optimised at the plant's exact state
+///    ([`Solution::first_control`](lifedrive_dp::Solution::first_control)), in a [`Decision`];
+///    with `m_c > 1` the next `m_c - 1` steps take their controls from the same solve, either the
+///    stored plan of its forward pass (open loop within the control horizon, the default) or
+///    re-minimised at the plant's actual state when their step comes ([`PlanFollowing`]), and
+///    then it solves again.
 ///
-/// 1. predicts the inputs of steps `j..j + h` with a [`Predictor`], where the horizon
-///    `h = min(m_p, N - j)` shrinks at the end of the run (the end-of-cycle policy: no horizon
-///    looks past the last input, and the last `m_p` steps are solved to the end of the run);
-/// 2. solves the `h`-stage problem with the DP engine, ending on the terminal cost of its end step
-///    ([`TerminalSchedule`]);
-/// 3. applies the optimal first control, re-optimised at the plant's exact state
-///    ([`Solution::first_control`](lifedrive_dp::Solution::first_control)), to the [`Plant`]
-///    with the true input; with `m_c > 1` the next `m_c - 1` steps take their controls from the
-///    same solve, either the stored plan of its forward pass (open loop within the control
-///    horizon, the default) or re-minimised at the plant's actual state when their step comes
-///    ([`PlanFollowing`]), and then it solves again;
-/// 4. carries the plant's next state to step `j + 1`.
+/// Where the horizon gives no usable control the decision is the [`Fallback`]'s, and says why
+/// ([`StepStatus::Fallback`]). A caller whose plant refuses the control calls [`Mpc::reject`].
+/// [`Mpc::run`] drives a whole recorded run on top of these steps.
 ///
-/// Where the horizon gives no usable control it applies the [`Fallback`] and records why
-/// ([`StepStatus::Fallback`]). Everything is allocated by [`Mpc::new`] and on the first run; later
-/// steps (and later runs of the same length) allocate nothing, provided the predictor, plant,
-/// model and observer do not.
+/// Everything is allocated by [`Mpc::new`] and during the first steps; later steps (and later
+/// runs) allocate nothing, provided the predictor and model do not.
 pub struct Mpc<M: Model> {
-    settings: MpcSettings,
+    pub(crate) settings: MpcSettings,
     solver: Solver<M>,
     fallback: Solver<M>,
     predicted: Vec<M::Input>,
+    history: History<M::Input>,
     plan: Trajectory,
-    x: Vec<f64>,
-    xn: Vec<f64>,
     u: Vec<f64>,
-    signals: Vec<f64>,
+    nx: usize,
+    /// Buffers of [`Mpc::run`] (plant state, next state, signals), kept here so that a second
+    /// run allocates nothing.
+    pub(crate) run_buffers: RunBuffers,
+    /// Where the controller is in its run.
+    cursor: Cursor,
+}
+
+/// The plant-side buffers of a run.
+#[derive(Debug, Default)]
+pub(crate) struct RunBuffers {
+    pub(crate) x: Vec<f64>,
+    pub(crate) xn: Vec<f64>,
+    pub(crate) signals: Vec<f64>,
+}
+
+/// The controller's position: the next step, the run's length and the running control horizon.
+#[derive(Debug, Clone, Copy, Default)]
+struct Cursor {
+    /// The step the next call of [`Mpc::step`] decides.
+    next: usize,
+    /// The run's length, if known.
+    steps: Option<usize>,
+    /// Entries of the plan of the last solve that may still be applied (0: solve next time).
+    plan_len: usize,
+    /// The next entry of that plan.
+    plan_pos: usize,
+    /// Stages of the last horizon solve.
+    solve_h: usize,
+    /// The absolute step at which the last horizon ends (its terminal cost).
+    solve_end: usize,
 }
 
 impl<M: Model> std::fmt::Debug for Mpc<M> {
@@ -86,8 +84,94 @@ impl<M: Model> std::fmt::Debug for Mpc<M> {
         f.debug_struct("Mpc")
             .field("settings", &self.settings)
             .field("solver", &self.solver)
+            .field("next_step", &self.cursor.next)
             .finish_non_exhaustive()
     }
+}
+
+/// What the controller decided at a step: apply a control, or stop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum Verdict {
+    /// Apply [`Decision::controls`]; the status says how they were obtained.
+    Apply(StepStatus),
+    /// No control can be given: the run ends with this status
+    /// ([`RunStatus::NoFeasibleControl`] or [`RunStatus::StateOutsideGrid`]).
+    Stop(RunStatus),
+}
+
+/// The controller's answer at one step: the controls to apply, how they were obtained (solve,
+/// plan, fallback and why), the horizon solved and the computing time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Decision<'a> {
+    step: usize,
+    controls: &'a [f64],
+    verdict: Verdict,
+    horizon: usize,
+    solve_s: f64,
+    evaluations: u64,
+}
+
+impl<'a> Decision<'a> {
+    /// The step decided (`0, 1, ...` since [`Mpc::start`]).
+    pub fn step(&self) -> usize {
+        self.step
+    }
+
+    /// The controls to apply (one per control axis), or `None` if the controller stops.
+    pub fn controls(&self) -> Option<&'a [f64]> {
+        match self.verdict {
+            Verdict::Apply(_) => Some(self.controls),
+            Verdict::Stop(_) => None,
+        }
+    }
+
+    /// Apply or stop, and why.
+    pub fn verdict(&self) -> Verdict {
+        self.verdict
+    }
+
+    /// How the controls were obtained, or `None` if the controller stops.
+    pub fn status(&self) -> Option<StepStatus> {
+        match self.verdict {
+            Verdict::Apply(s) => Some(s),
+            Verdict::Stop(_) => None,
+        }
+    }
+
+    /// Why the step fell back, if it did.
+    pub fn fallback(&self) -> Option<FallbackReason> {
+        match self.verdict {
+            Verdict::Apply(StepStatus::Fallback { reason }) => Some(reason),
+            _ => None,
+        }
+    }
+
+    /// The horizon (stages) solved at this step: `h` for a horizon solve, 1 for a fallback, 0
+    /// for a step that read a plan.
+    pub fn horizon(&self) -> usize {
+        self.horizon
+    }
+
+    /// The controller's computing time for this decision, in seconds.
+    pub fn solve_s(&self) -> f64 {
+        self.solve_s
+    }
+
+    /// `(state, control)` evaluations of the backward passes run for this decision.
+    pub fn evaluations(&self) -> u64 {
+        self.evaluations
+    }
+}
+
+/// What the step computed, before it is wrapped into a [`Decision`].
+enum Choice {
+    /// Apply the control in `Mpc::u`.
+    Apply(StepStatus),
+    /// The horizon gave nothing usable: take the fallback.
+    Fallback(FallbackReason),
+    /// End the run.
+    Stop(RunStatus),
 }
 
 impl<M: Model> Mpc<M>
@@ -141,11 +225,12 @@ where
             solver,
             fallback,
             predicted: Vec::new(),
+            history: History::new(),
             plan: Trajectory::new(),
-            x: vec![0.0; nx],
-            xn: vec![0.0; nx],
             u: vec![0.0; nu],
-            signals: Vec::new(),
+            nx,
+            run_buffers: RunBuffers::default(),
+            cursor: Cursor::default(),
         })
     }
 
@@ -159,429 +244,405 @@ where
         self.solver.problem()
     }
 
-    /// Starts describing a closed-loop run over the true inputs `inputs` (one per step) from the
-    /// plant state `x0`, predicting with `predictor`. By default the plant is the model fed the
-    /// true input ([`ModelPlant`]), the terminal cost is zero and nothing observes the run; see
-    /// [`Run::plant`], [`Run::terminal`] and [`Run::observer`]. [`Run::execute`] runs it.
-    pub fn run<'a>(
-        &'a mut self,
-        model: &'a M,
-        inputs: &'a [M::Input],
-        x0: &'a [f64],
-        predictor: &'a mut dyn Predictor<M::Input>,
-    ) -> Run<'a, M> {
-        Run {
-            mpc: self,
-            model,
-            inputs,
-            x0,
-            predictor,
-            plant: None,
-            terminal: &NoTerminalCost,
-            observer: None,
-        }
-    }
-}
-
-/// A closed-loop run being described: built by [`Mpc::run`], executed by [`Run::execute`].
-pub struct Run<'a, M: Model> {
-    mpc: &'a mut Mpc<M>,
-    model: &'a M,
-    inputs: &'a [M::Input],
-    x0: &'a [f64],
-    predictor: &'a mut dyn Predictor<M::Input>,
-    plant: Option<&'a mut dyn Plant<M::Input>>,
-    terminal: &'a dyn TerminalSchedule,
-    observer: Option<&'a mut dyn MpcObserver>,
-}
-
-impl<M: Model> std::fmt::Debug for Run<'_, M> {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Run")
-            .field("steps", &self.inputs.len())
-            .field("x0", &self.x0)
-            .finish_non_exhaustive()
-    }
-}
-
-/// What happened when the plant was asked.
-enum Outcome {
-    /// The plant applied the control at this cost.
-    Applied(StepStatus, f64),
-    /// The step needs the fallback, for this reason.
-    NeedsFallback(FallbackReason),
-}
-
-/// What the controller decided at a step, before the plant is asked.
-enum Decision {
-    /// Apply the control in `Mpc::u`.
-    Apply(StepStatus),
-    /// The horizon gave nothing usable: take the fallback.
-    Fallback(FallbackReason),
-    /// End the run.
-    Stop(RunStatus),
-}
-
-impl<'a, M: Model> Run<'a, M>
-where
-    M::Input: Clone,
-{
-    /// Drives `plant` instead of the model fed the true input.
-    pub fn plant(mut self, plant: &'a mut dyn Plant<M::Input>) -> Self {
-        self.plant = Some(plant);
-        self
+    /// The measured inputs the controller remembers, oldest first, the latest last: as many as
+    /// the last predictor asked for ([`Predictor::history`]).
+    pub fn history(&self) -> &[M::Input] {
+        self.history.window()
     }
 
-    /// Ends every horizon on the schedule's terminal cost (default: zero).
-    pub fn terminal(mut self, terminal: &'a dyn TerminalSchedule) -> Self {
-        self.terminal = terminal;
-        self
+    /// The controls of the last decision (zeros before the first).
+    pub fn last_controls(&self) -> &[f64] {
+        &self.u
     }
 
-    /// Reports every step to `observer`, which may cancel the run.
-    pub fn observer(mut self, observer: &'a mut dyn MpcObserver) -> Self {
-        self.observer = Some(observer);
-        self
+    /// The step the next call of [`Mpc::step`] decides.
+    pub fn next_step(&self) -> usize {
+        self.cursor.next
     }
 
-    /// Runs the closed loop.
+    /// Starts a new run at step 0: forgets the input history and any running plan. With
+    /// `steps = Some(n)` the run has `n` steps and the horizon shrinks at its end
+    /// (`h = min(m_p, n - j)`); with `None` every horizon has `m_p` stages.
+    ///
+    /// Reset the predictor too ([`Predictor::reset`]) if it keeps state. A new controller is
+    /// started with `None`.
     ///
     /// # Errors
-    /// As [`Run::execute_into`].
-    pub fn execute(self) -> Result<ClosedLoop, MpcError> {
-        let mut out = ClosedLoop::new();
-        self.execute_into(&mut out)?;
-        Ok(out)
-    }
-
-    /// Runs the closed loop into `out`, reusing its buffers (a second run of the same length
-    /// allocates nothing).
-    ///
-    /// An infeasible horizon, a fallback, a stop or a cancellation is an outcome, recorded in
-    /// `out` ([`ClosedLoop::status`], [`ClosedLoop::step_statuses`]).
-    ///
-    /// # Errors
-    /// [`MpcError::EmptyInput`] for no inputs, [`MpcError::DimensionMismatch`] for an `x0` of the
-    /// wrong length, [`MpcError::InitialState`] for an `x0` off the grid,
-    /// [`MpcError::MissingTerminal`] for a schedule with a gap, [`MpcError::Solve`] for a failed
-    /// solve (a NaN from the model), [`MpcError::PlantNan`] for a NaN from the plant,
-    /// [`MpcError::TerminalNan`] for a NaN terminal cost at the final state.
-    pub fn execute_into(self, out: &mut ClosedLoop) -> Result<(), MpcError> {
-        let Run {
-            mpc,
-            model,
-            inputs,
-            x0,
-            predictor,
-            plant,
-            terminal,
-            observer,
-        } = self;
-        let mut default_plant;
-        let plant: &mut dyn Plant<M::Input> = match plant {
-            Some(p) => p,
-            None => {
-                default_plant = ModelPlant::new(model);
-                &mut default_plant
-            }
-        };
-        let steps = inputs.len();
-        let Some(first_input) = inputs.first() else {
+    /// [`MpcError::EmptyInput`] for `Some(0)`.
+    pub fn start(&mut self, steps: Option<usize>) -> Result<(), MpcError> {
+        if steps == Some(0) {
             return Err(MpcError::EmptyInput);
+        }
+        self.cursor = Cursor {
+            steps,
+            ..Cursor::default()
         };
-        // Split the controller into its parts: a live solution borrows the horizon solver and
-        // the predicted inputs across the steps of its control horizon, while the rest changes.
-        let Mpc {
-            settings,
-            solver,
-            fallback,
-            predicted,
-            plan,
-            x,
-            xn,
-            u,
-            signals,
-        } = mpc;
-        let nx = x.len();
-        let nu = u.len();
-        if x0.len() != nx {
-            return Err(MpcError::DimensionMismatch {
-                field: "initial state",
-                got: x0.len(),
-                expected: nx,
-            });
-        }
-        let m_p = settings.prediction_horizon;
-        let m_c = settings.control_horizon;
-        // Validate once: every end step a horizon (or the final cost) will ask for.
-        for end_step in m_p.min(steps)..=steps {
-            if terminal.terminal(end_step).is_none() {
-                return Err(MpcError::MissingTerminal {
-                    end_step,
-                    covered: terminal.coverage(),
-                });
-            }
-        }
-        let ns = plant.signal_names().len();
-        {
-            let problem = solver.problem();
-            out.reset(
-                (nx, nu, ns),
-                steps,
-                settings.step_s,
-                (problem.states(), problem.controls(), plant.signal_names()),
-            );
-        }
-        if predicted.len() != m_p {
-            predicted.clear();
-            predicted.resize(m_p, first_input.clone());
-        }
-        signals.clear();
-        signals.resize(ns, 0.0);
-        x.copy_from_slice(x0);
-        out.states.extend_from_slice(x0);
-        predictor.reset();
-        let oracle = predictor.is_oracle();
-
-        let mut observer = observer;
-        // The solve whose control horizon is running, and the next entry of it to apply.
-        let mut live: Option<Solution<'_, M>> = None;
-        let mut plan_len = 0;
-        let mut plan_pos = 0;
-        let mut solves = 0usize;
-        let mut cost_so_far = 0.0;
-        for j in 0..steps {
-            let started = Instant::now();
-            let mut horizon = 0;
-            let planned = match live.as_mut() {
-                Some(solution) if plan_pos < plan_len => Some(solution),
-                _ => None,
-            };
-            let decision = if let Some(solution) = planned {
-                let offset = plan_pos;
-                plan_pos += 1;
-                match settings.plan_following {
-                    PlanFollowing::Stored => {
-                        u.copy_from_slice(plan.control(offset));
-                        Decision::Apply(StepStatus::Planned { offset })
-                    }
-                    PlanFollowing::Reoptimised => {
-                        match solution.simulate_from(offset, x, settings.plan_mode, 1, plan) {
-                            Ok(()) if plan.stages() > 0 => {
-                                u.copy_from_slice(plan.control(0));
-                                Decision::Apply(StepStatus::Planned { offset })
-                            }
-                            Ok(()) => {
-                                plan_len = 0;
-                                Decision::Fallback(FallbackReason::Horizon(plan.status()))
-                            }
-                            Err(e) => {
-                                plan_len = 0;
-                                off_grid(j, e, "control-horizon step")?
-                            }
-                        }
-                    }
-                }
-            } else {
-                // `live` is not read again before it is overwritten by the new solve below, so
-                // the solver and the predicted inputs the old solution borrowed are free again.
-                plan_len = 0;
-                plan_pos = 0;
-                solves += 1;
-                let h = m_p.min(steps - j);
-                horizon = h;
-                let known = if oracle { inputs } else { &inputs[..=j] };
-                predictor.predict(j, known, &mut predicted[..h]);
-                let term = terminal.terminal(j + h).unwrap_or(&NoTerminalCost);
-                let mut solution =
-                    solver
-                        .solve(model, &predicted[..h], term)
-                        .map_err(|source| MpcError::Solve {
-                            step: j,
-                            what: "horizon solve",
-                            source,
-                        })?;
-                out.evaluations += solution.report().evaluations;
-                let d = first_decision(
-                    &mut solution,
-                    j,
-                    x,
-                    u,
-                    settings,
-                    m_c.min(h),
-                    plan,
-                    &mut plan_len,
-                )?;
-                live = Some(solution);
-                d
-            };
-            if plan_len > 0 && plan_pos == 0 {
-                plan_pos = 1;
-            }
-            let mut controller_s = started.elapsed().as_secs_f64();
-
-            let outcome = match decision {
-                Decision::Stop(s) => {
-                    out.status = s;
-                    break;
-                }
-                Decision::Apply(s) => {
-                    let applied = apply(plant, j, x, u, &inputs[j], xn, signals, &out.state_names)?;
-                    match applied {
-                        Some(cost) => Outcome::Applied(s, cost),
-                        None => {
-                            // The rest of the plan was made for a step that did not happen.
-                            plan_len = 0;
-                            Outcome::NeedsFallback(FallbackReason::PlantRejected)
-                        }
-                    }
-                }
-                Decision::Fallback(reason) => Outcome::NeedsFallback(reason),
-            };
-            let (step_status, cost) = match outcome {
-                Outcome::Applied(s, cost) => (s, cost),
-                Outcome::NeedsFallback(reason) => {
-                    let started = Instant::now();
-                    let applied = if settings.fallback == Fallback::Stop {
-                        None
-                    } else {
-                        let parts = Parts { x, xn, u, signals };
-                        fallback_step(fallback, parts, model, inputs, j, plant, out)?
-                    };
-                    controller_s += started.elapsed().as_secs_f64();
-                    let Some(cost) = applied else {
-                        out.status = RunStatus::NoFeasibleControl { step: j };
-                        break;
-                    };
-                    if horizon == 0 {
-                        solves += 1;
-                    }
-                    horizon = 1;
-                    out.fallbacks += 1;
-                    (StepStatus::Fallback { reason }, cost)
-                }
-            };
-
-            out.controls.extend_from_slice(u);
-            out.stage_costs.push(cost);
-            out.signals.extend_from_slice(signals);
-            out.states.extend_from_slice(xn);
-            out.statuses.push(step_status);
-            out.horizons.push(horizon);
-            out.step_times_s.push(controller_s);
-            if horizon > 0 {
-                out.solve_times_s.push(controller_s);
-            }
-            std::mem::swap(x, xn);
-            cost_so_far += cost;
-            if let Some(obs) = observer.as_deref_mut() {
-                let progress = StepProgress {
-                    step: j,
-                    steps,
-                    solves,
-                    fallbacks: out.fallbacks,
-                    evaluations: out.evaluations,
-                    cost_so_far,
-                };
-                if obs.step_done(&progress).is_break() {
-                    out.status = RunStatus::Cancelled { step: j };
-                    break;
-                }
-            }
-        }
-        if out.status == RunStatus::Completed {
-            let f = terminal
-                .terminal(steps)
-                .unwrap_or(&NoTerminalCost)
-                .terminal_cost(x);
-            if f.is_nan() || f == f64::NEG_INFINITY {
-                return Err(MpcError::TerminalNan {
-                    value: f,
-                    state: x.clone(),
-                });
-            }
-            out.terminal_cost = f;
-        }
-        out.finish_timing();
+        self.history.clear();
         Ok(())
     }
+
+    /// Decides step [`Mpc::next_step`] from the plant's state `x` and the input measured at
+    /// this step, with a zero terminal cost. A causal predictor sees the remembered inputs
+    /// ([`Mpc::history`]); an oracle needs [`Mpc::step_with`] and the preview.
+    ///
+    /// # Errors
+    /// As [`Mpc::step_with`].
+    pub fn step(
+        &mut self,
+        model: &M,
+        x: &[f64],
+        measured: &M::Input,
+        predictor: &mut dyn Predictor<M::Input>,
+    ) -> Result<Decision<'_>, MpcError> {
+        self.step_with(model, x, measured, predictor, &NoTerminalCost, &[])
+    }
+
+    /// As [`Mpc::step`], ending every horizon on `terminal`'s cost for its end step, and giving
+    /// an oracle predictor the true inputs `preview` from this step on (`preview[0]` the current
+    /// one; ignored by a causal predictor).
+    ///
+    /// # Errors
+    /// [`MpcError::DimensionMismatch`] for an `x` of the wrong length; [`MpcError::RunOver`] for
+    /// a step beyond the run's length; [`MpcError::NoPreview`] for an oracle given a preview
+    /// shorter than the horizon; [`MpcError::MissingTerminal`] if `terminal` has no cost for the
+    /// horizon's end step; [`MpcError::InitialState`] for a state off the grid at step 0 (later
+    /// it is [`Verdict::Stop`]); [`MpcError::Solve`] for a failed solve (a NaN from the model).
+    pub fn step_with(
+        &mut self,
+        model: &M,
+        x: &[f64],
+        measured: &M::Input,
+        predictor: &mut dyn Predictor<M::Input>,
+        terminal: &dyn TerminalSchedule,
+        preview: &[M::Input],
+    ) -> Result<Decision<'_>, MpcError> {
+        let started = Instant::now();
+        let j = self.begin_step(x)?;
+        self.history.push(measured, predictor.history());
+        let mut evaluations = 0;
+        let mut horizon = 0;
+        let choice = if self.cursor.plan_pos < self.cursor.plan_len {
+            self.follow_plan(model, j, x, terminal, &mut evaluations)?
+        } else {
+            let (choice, h) =
+                self.solve_horizon(model, j, x, predictor, terminal, preview, &mut evaluations)?;
+            horizon = h;
+            choice
+        };
+        if self.cursor.plan_len > 0 && self.cursor.plan_pos == 0 {
+            self.cursor.plan_pos = 1;
+        }
+        let verdict = match choice {
+            Choice::Apply(status) => Verdict::Apply(status),
+            Choice::Stop(status) => Verdict::Stop(status),
+            Choice::Fallback(reason) => {
+                horizon = 1;
+                self.take_fallback(model, j, x, measured, reason, &mut evaluations)?
+            }
+        };
+        Ok(Decision {
+            step: j,
+            controls: &self.u,
+            verdict,
+            horizon,
+            solve_s: started.elapsed().as_secs_f64(),
+            evaluations,
+        })
+    }
+
+    /// The plant refused the control of the last decision (step [`Mpc::next_step`] `- 1`): drops
+    /// the rest of its plan and decides the step again with the [`Fallback`] (the one-step solve
+    /// with the true input `measured`), or stops if the fallback is [`Fallback::Stop`] or has no
+    /// feasible control. A caller whose plant refuses the fallback's control too ends the run.
+    ///
+    /// # Errors
+    /// [`MpcError::NothingToReject`] before the first step; [`MpcError::DimensionMismatch`] and
+    /// [`MpcError::Solve`] as [`Mpc::step_with`].
+    pub fn reject(
+        &mut self,
+        model: &M,
+        x: &[f64],
+        measured: &M::Input,
+    ) -> Result<Decision<'_>, MpcError> {
+        let started = Instant::now();
+        let Some(j) = self.cursor.next.checked_sub(1) else {
+            return Err(MpcError::NothingToReject);
+        };
+        self.check_state(x)?;
+        // The rest of the plan was made for a step that did not happen.
+        self.cursor.plan_len = 0;
+        let mut evaluations = 0;
+        let verdict = self.take_fallback(
+            model,
+            j,
+            x,
+            measured,
+            FallbackReason::PlantRejected,
+            &mut evaluations,
+        )?;
+        Ok(Decision {
+            step: j,
+            controls: &self.u,
+            verdict,
+            horizon: 1,
+            solve_s: started.elapsed().as_secs_f64(),
+            evaluations,
+        })
+    }
+
+    fn check_state(&self, x: &[f64]) -> Result<(), MpcError> {
+        if x.len() != self.nx {
+            return Err(MpcError::DimensionMismatch {
+                field: "state",
+                got: x.len(),
+                expected: self.nx,
+            });
+        }
+        Ok(())
+    }
+
+    /// Checks the state and the run's length, and advances the cursor: the step to decide.
+    fn begin_step(&mut self, x: &[f64]) -> Result<usize, MpcError> {
+        self.check_state(x)?;
+        let j = self.cursor.next;
+        if let Some(steps) = self.cursor.steps
+            && j >= steps
+        {
+            return Err(MpcError::RunOver { step: j, steps });
+        }
+        self.cursor.next += 1;
+        Ok(j)
+    }
+
+    /// Predicts and solves a new horizon at step `j`: the choice and the horizon length.
+    #[allow(clippy::too_many_arguments)]
+    fn solve_horizon(
+        &mut self,
+        model: &M,
+        j: usize,
+        x: &[f64],
+        predictor: &mut dyn Predictor<M::Input>,
+        terminal: &dyn TerminalSchedule,
+        preview: &[M::Input],
+        evaluations: &mut u64,
+    ) -> Result<(Choice, usize), MpcError> {
+        let m_p = self.settings.prediction_horizon;
+        let h = self.cursor.steps.map_or(m_p, |n| m_p.min(n - j));
+        self.cursor.plan_len = 0;
+        self.cursor.plan_pos = 0;
+        self.cursor.solve_h = h;
+        self.cursor.solve_end = j + h;
+        self.predict(j, h, predictor, preview)?;
+        let term = end_cost(terminal, j + h)?;
+        let mut solution = self
+            .solver
+            .solve(model, &self.predicted[..h], term)
+            .map_err(|source| MpcError::Solve {
+                step: j,
+                what: "horizon solve",
+                source,
+            })?;
+        *evaluations += solution.report().evaluations;
+        let first = first_choice(&mut solution, j, x, &mut self.u)?;
+        let plan_stages = self.settings.control_horizon.min(h);
+        let Choice::Apply(status) = first else {
+            return Ok((first, h));
+        };
+        if plan_stages <= 1 {
+            return Ok((first, h));
+        }
+        let choice = match self.settings.plan_following {
+            PlanFollowing::Reoptimised => {
+                // Later entries are re-minimised at the plant's state when their step comes.
+                self.cursor.plan_len = plan_stages;
+                Choice::Apply(status)
+            }
+            PlanFollowing::Stored => {
+                solution
+                    .simulate_into(x, self.settings.plan_mode, plan_stages, &mut self.plan)
+                    .map_err(|source| MpcError::Solve {
+                        step: j,
+                        what: "control-horizon plan",
+                        source,
+                    })?;
+                if self.plan.stages() > 0 {
+                    // Identical to the first control for a value-based plan; for a
+                    // policy-based one the plan's own first entry keeps the plan consistent.
+                    self.u.copy_from_slice(self.plan.control(0));
+                    self.cursor.plan_len = self.plan.stages();
+                    Choice::Apply(status)
+                } else {
+                    Choice::Fallback(FallbackReason::Horizon(self.plan.status()))
+                }
+            }
+        };
+        Ok((choice, h))
+    }
+
+    /// Fills the first `h` predicted inputs (sizing the buffer at the first use).
+    fn predict(
+        &mut self,
+        j: usize,
+        h: usize,
+        predictor: &mut dyn Predictor<M::Input>,
+        preview: &[M::Input],
+    ) -> Result<(), MpcError> {
+        let m_p = self.settings.prediction_horizon;
+        if self.predicted.len() != m_p
+            && let Some(current) = self.history.window().last()
+        {
+            self.predicted.clear();
+            self.predicted.resize(m_p, current.clone());
+        }
+        let out = &mut self.predicted[..h];
+        if predictor.is_oracle() {
+            if preview.len() < h {
+                return Err(MpcError::NoPreview {
+                    step: j,
+                    needed: h,
+                    got: preview.len(),
+                });
+            }
+            predictor.predict(j, preview, out);
+        } else {
+            predictor.predict(j, self.history.window(), out);
+        }
+        Ok(())
+    }
+
+    /// Entry `plan_pos` of the running control horizon at step `j`.
+    fn follow_plan(
+        &mut self,
+        model: &M,
+        j: usize,
+        x: &[f64],
+        terminal: &dyn TerminalSchedule,
+        evaluations: &mut u64,
+    ) -> Result<Choice, MpcError> {
+        let offset = self.cursor.plan_pos;
+        self.cursor.plan_pos += 1;
+        match self.settings.plan_following {
+            PlanFollowing::Stored => {
+                self.u.copy_from_slice(self.plan.control(offset));
+                Ok(Choice::Apply(StepStatus::Planned { offset }))
+            }
+            PlanFollowing::Reoptimised => {
+                // A solution borrows its solver and inputs, so it cannot outlive the step that
+                // made it: the backward pass is run again on the same predicted inputs (which
+                // gives the same tables, bit for bit) and stage `offset` re-entered.
+                let h = self.cursor.solve_h;
+                let term = end_cost(terminal, self.cursor.solve_end)?;
+                let mut solution = self
+                    .solver
+                    .solve(model, &self.predicted[..h], term)
+                    .map_err(|source| MpcError::Solve {
+                        step: j,
+                        what: "control-horizon step",
+                        source,
+                    })?;
+                *evaluations += solution.report().evaluations;
+                let mode = self.settings.plan_mode;
+                match solution.simulate_from(offset, x, mode, 1, &mut self.plan) {
+                    Ok(()) if self.plan.stages() > 0 => {
+                        self.u.copy_from_slice(self.plan.control(0));
+                        Ok(Choice::Apply(StepStatus::Planned { offset }))
+                    }
+                    Ok(()) => {
+                        self.cursor.plan_len = 0;
+                        Ok(Choice::Fallback(FallbackReason::Horizon(
+                            self.plan.status(),
+                        )))
+                    }
+                    Err(e) => {
+                        self.cursor.plan_len = 0;
+                        off_grid(j, e, "control-horizon step")
+                    }
+                }
+            }
+        }
+    }
+
+    /// The [`Fallback`] at step `j`: the one-step solve with the true input, or a stop.
+    fn take_fallback(
+        &mut self,
+        model: &M,
+        j: usize,
+        x: &[f64],
+        measured: &M::Input,
+        reason: FallbackReason,
+        evaluations: &mut u64,
+    ) -> Result<Verdict, MpcError> {
+        let stop = Verdict::Stop(RunStatus::NoFeasibleControl { step: j });
+        if self.settings.fallback == Fallback::Stop {
+            return Ok(stop);
+        }
+        let solve_err = |source| MpcError::Solve {
+            step: j,
+            what: "fallback solve",
+            source,
+        };
+        // The current true input is known at step j (the causality contract of Predictor).
+        let mut solution = self
+            .fallback
+            .solve(model, std::slice::from_ref(measured), &NoTerminalCost)
+            .map_err(solve_err)?;
+        *evaluations += solution.report().evaluations;
+        let first = match solution.first_control(x, &mut self.u) {
+            Ok(first) => first,
+            Err(DpError::StateOutsideGrid { .. } | DpError::NotACategory { .. }) => {
+                return Ok(stop);
+            }
+            Err(e) => return Err(solve_err(e)),
+        };
+        if first.status != Status::Solved || first.control_index.is_none() {
+            return Ok(stop);
+        }
+        Ok(Verdict::Apply(StepStatus::Fallback { reason }))
+    }
 }
 
-/// The decision at a step that solved: the first control, re-optimised at the plant's exact
-/// state, says whether the horizon is usable (and, with a level-set constraint, whether it
-/// reaches its target); with `plan_stages > 1` the plan of the same solve is simulated and
-/// `plan_len` set.
-#[allow(clippy::too_many_arguments)]
-fn first_decision<M: Model>(
+/// The terminal cost of a horizon ending at `end_step`.
+fn end_cost(
+    terminal: &dyn TerminalSchedule,
+    end_step: usize,
+) -> Result<&dyn TerminalCost, MpcError> {
+    terminal
+        .terminal(end_step)
+        .ok_or_else(|| MpcError::MissingTerminal {
+            end_step,
+            covered: terminal.coverage(),
+        })
+}
+
+/// The first control, re-optimised at the plant's exact state, says whether the horizon is
+/// usable (and, with a level-set constraint, whether it reaches its target).
+fn first_choice<M: Model>(
     solution: &mut Solution<'_, M>,
     j: usize,
     x: &[f64],
     u: &mut [f64],
-    settings: &MpcSettings,
-    plan_stages: usize,
-    plan: &mut Trajectory,
-    plan_len: &mut usize,
-) -> Result<Decision, MpcError> {
-    let first = match solution.first_control(x, u) {
-        Ok(first) => match (first.status, first.control_index) {
-            (Status::Solved, Some(_)) => Decision::Apply(StepStatus::Solved),
+) -> Result<Choice, MpcError> {
+    match solution.first_control(x, u) {
+        Ok(first) => Ok(match (first.status, first.control_index) {
+            (Status::Solved, Some(_)) => Choice::Apply(StepStatus::Solved),
             (Status::TargetMissed { level }, Some(_)) => {
-                Decision::Apply(StepStatus::TargetMissed { level })
+                Choice::Apply(StepStatus::TargetMissed { level })
             }
-            (status, _) => Decision::Fallback(FallbackReason::Horizon(status)),
-        },
-        Err(e) => off_grid(j, e, "first control")?,
-    };
-    let Decision::Apply(status) = first else {
-        return Ok(first);
-    };
-    if plan_stages <= 1 {
-        return Ok(Decision::Apply(status));
-    }
-    match settings.plan_following {
-        PlanFollowing::Reoptimised => {
-            // Later entries are re-minimised at the plant's state when their step comes.
-            *plan_len = plan_stages;
-            Ok(Decision::Apply(status))
-        }
-        PlanFollowing::Stored => {
-            solution
-                .simulate_into(x, settings.plan_mode, plan_stages, plan)
-                .map_err(|source| MpcError::Solve {
-                    step: j,
-                    what: "control-horizon plan",
-                    source,
-                })?;
-            if plan.stages() > 0 {
-                // Identical to the first control for a value-based plan; for a policy-based
-                // one the plan's own first entry keeps the plan consistent.
-                u.copy_from_slice(plan.control(0));
-                *plan_len = plan.stages();
-                Ok(Decision::Apply(status))
-            } else {
-                Ok(Decision::Fallback(FallbackReason::Horizon(plan.status())))
-            }
-        }
+            (status, _) => Choice::Fallback(FallbackReason::Horizon(status)),
+        }),
+        Err(e) => off_grid(j, e, "first control"),
     }
 }
 
-/// The per-step buffers the fallback writes.
-struct Parts<'b> {
-    x: &'b mut Vec<f64>,
-    xn: &'b mut Vec<f64>,
-    u: &'b mut Vec<f64>,
-    signals: &'b mut Vec<f64>,
-}
-
-/// A state off the grid at step `j > 0` ends the run; at step 0 it is the caller's bad `x0`;
-/// anything else is a failed solve.
-fn off_grid(j: usize, e: DpError, what: &'static str) -> Result<Decision, MpcError> {
+/// A state off the grid at step `j > 0` ends the run; at step 0 it is the caller's bad initial
+/// state; anything else is a failed solve.
+fn off_grid(j: usize, e: DpError, what: &'static str) -> Result<Choice, MpcError> {
     match e {
         DpError::StateOutsideGrid { .. } | DpError::NotACategory { .. } => {
             if j == 0 {
                 Err(MpcError::InitialState { source: e })
             } else {
-                Ok(Decision::Stop(RunStatus::StateOutsideGrid { step: j }))
+                Ok(Choice::Stop(RunStatus::StateOutsideGrid { step: j }))
             }
         }
         source => Err(MpcError::Solve {
@@ -590,82 +651,4 @@ fn off_grid(j: usize, e: DpError, what: &'static str) -> Result<Decision, MpcErr
             source,
         }),
     }
-}
-
-/// Asks the plant, checking its outputs: `Ok(None)` if it rejects the control.
-#[allow(clippy::too_many_arguments)]
-fn apply<I>(
-    plant: &mut dyn Plant<I>,
-    j: usize,
-    x: &[f64],
-    u: &[f64],
-    input: &I,
-    xn: &mut [f64],
-    signals: &mut [f64],
-    state_names: &[String],
-) -> Result<Option<f64>, MpcError> {
-    let Some(cost) = plant.apply(j, x, u, input, xn, signals) else {
-        return Ok(None);
-    };
-    if cost.is_nan() || cost == f64::NEG_INFINITY {
-        return Err(MpcError::PlantNan {
-            step: j,
-            output: "stage cost".to_owned(),
-            value: cost,
-        });
-    }
-    if cost == f64::INFINITY {
-        return Ok(None);
-    }
-    if let Some(k) = xn.iter().position(|v| v.is_nan()) {
-        let name = state_names.get(k).map(String::as_str).unwrap_or("?");
-        return Err(MpcError::PlantNan {
-            step: j,
-            output: format!("next state `{name}`"),
-            value: xn[k],
-        });
-    }
-    Ok(Some(cost))
-}
-
-/// The one-step fallback at step `j`: `Ok(Some(cost))` if its control was applied (the control is
-/// left in `parts.u`, the next state in `parts.xn`), `Ok(None)` if there is none the plant
-/// accepts.
-fn fallback_step<M: Model>(
-    fallback: &mut Solver<M>,
-    parts: Parts<'_>,
-    model: &M,
-    inputs: &[M::Input],
-    j: usize,
-    plant: &mut dyn Plant<M::Input>,
-    out: &mut ClosedLoop,
-) -> Result<Option<f64>, MpcError> {
-    let solve_err = |source| MpcError::Solve {
-        step: j,
-        what: "fallback solve",
-        source,
-    };
-    // The current true input is known at step j (the causality contract of Predictor).
-    let mut solution = fallback
-        .solve(model, &inputs[j..=j], &NoTerminalCost)
-        .map_err(solve_err)?;
-    out.evaluations += solution.report().evaluations;
-    let first = match solution.first_control(parts.x, parts.u) {
-        Ok(first) => first,
-        Err(DpError::StateOutsideGrid { .. } | DpError::NotACategory { .. }) => return Ok(None),
-        Err(e) => return Err(solve_err(e)),
-    };
-    if first.status != Status::Solved || first.control_index.is_none() {
-        return Ok(None);
-    }
-    apply(
-        plant,
-        j,
-        parts.x,
-        parts.u,
-        &inputs[j],
-        parts.xn,
-        parts.signals,
-        &out.state_names,
-    )
 }

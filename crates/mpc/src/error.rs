@@ -76,6 +76,38 @@ pub enum MpcError {
         /// The final state.
         state: Vec<f64>,
     },
+    /// A controller started for a run of `steps` steps was asked for step `step`.
+    #[error("step {step} asked of a controller started for a run of {steps} steps")]
+    RunOver {
+        /// The step asked for.
+        step: usize,
+        /// The run's length given to `Mpc::start`.
+        steps: usize,
+    },
+    /// An oracle predictor was stepped without the preview of the horizon it predicts.
+    #[error(
+        "step {step}: the oracle predictor needs a preview of {needed} inputs (this step's and \
+         the next ones), {got} given; pass them to `Mpc::step_with`"
+    )]
+    NoPreview {
+        /// The closed-loop step.
+        step: usize,
+        /// Inputs the horizon needs.
+        needed: usize,
+        /// Inputs given.
+        got: usize,
+    },
+    /// `Mpc::reject` was called before any step was decided.
+    #[error("no step has been decided since the controller started: nothing to reject")]
+    NothingToReject,
+    /// A predictor was asked to fit, or was built from, data it cannot use.
+    #[error("{what}: {reason}")]
+    Training {
+        /// What was being fitted or built (`markov chain`, `series[2]`).
+        what: String,
+        /// What is wrong.
+        reason: String,
+    },
     /// The terminal schedule has no terminal cost for a horizon that ends at `end_step`.
     #[error(
         "the terminal schedule has no terminal cost for a horizon ending at step {end_step} (it covers {covered})"

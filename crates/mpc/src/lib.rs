@@ -12,24 +12,38 @@
     )
 )]
 
+mod accuracy;
+mod arx;
 mod controller;
 mod error;
+mod forecast;
+mod history;
+mod markov;
 mod plant;
 mod predictor;
 mod result;
+mod run;
 mod settings;
 mod terminal;
 
 /// The DP engine this crate drives, re-exported so that users name the same version.
 pub use lifedrive_dp as dp;
 
-pub use controller::{Mpc, MpcObserver, Run, StepProgress};
+pub use accuracy::{ChannelReader, ForecastError, forecast_error};
+pub use arx::{Arx, ArxSignal};
+pub use controller::{Decision, Mpc, Verdict};
 pub use error::MpcError;
+pub use forecast::{
+    Bounds, ChannelPredictor, ConstantAcceleration, DecayingAcceleration, ExpDecay, Forecaster,
+    Hold, PredictorSpec, Preview,
+};
+pub use markov::{Classes, MarkovChain, MarkovPath};
 pub use plant::{ModelPlant, Plant};
 pub use predictor::{
-    DecayTable, DecayingRequest, Field, HoldLast, PerfectPreview, Predictor, Scalar, Signal,
-    ThresholdBasis,
+    Channel, Component, DecayTable, DecayingRequest, Field, HoldLast, PerfectPreview, Predictor,
+    Scalar, ThresholdBasis,
 };
 pub use result::{ClosedLoop, FallbackReason, RunStatus, StepStatus, TimingStats};
+pub use run::{MpcObserver, Run, StepProgress};
 pub use settings::{Fallback, MpcSettings, PlanFollowing};
 pub use terminal::{Fixed, PerEndStep, TerminalSchedule};

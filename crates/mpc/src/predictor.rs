@@ -8,29 +8,70 @@ use crate::error::setting;
 /// Predicts the exogenous input of the horizon problem at every step.
 ///
 /// At closed-loop step `j` the controller calls [`Predictor::predict`] with `out` of length `h`
-/// (the horizon, `m_p` or fewer at the end of the run); `out[i]` is the input predicted for step
+/// (the horizon, `m_p` or fewer at the end of a run); `out[i]` is the input predicted for step
 /// `j + i`, i.e. for stage `i` of the horizon problem. `out` is the controller's own buffer,
 /// reused from step to step: a predictor writes into it in place and allocates nothing.
 ///
 /// # The causality contract
 ///
-/// `known` is the true input sequence as far as the controller may see it:
+/// What `known` holds depends on the kind of predictor:
 ///
-/// * a causal predictor ([`Predictor::is_oracle`] returns `false`, the default) gets
-///   `known = &inputs[..=j]`: the past and the current input, which is measured at step `j`
-///   (the driver's request). The controller slices the sequence itself, so a causal predictor
-///   *cannot* look ahead;
-/// * an oracle ([`PerfectPreview`], or a user type returning `true`) gets the whole sequence,
-///   `known = inputs`, for studies of what perfect knowledge would give.
+/// * a causal predictor ([`Predictor::is_oracle`] returns `false`, the default) gets the latest
+///   measured inputs, oldest first, the current one (step `j`, measured: the driver's request)
+///   last: at most [`Predictor::history`] of them, fewer at the start of a run. The controller
+///   keeps them in a bounded ring buffer, so a causal predictor *cannot* look ahead;
+/// * an oracle ([`PerfectPreview`], or a user type returning `true`) gets the true inputs from
+///   step `j` on (`known[0]` is step `j`'s, at least `h` of them), for studies of what perfect
+///   knowledge would give. A caller stepping the controller passes them
+///   ([`Mpc::step_with`](crate::Mpc::step_with)); [`Mpc::run`](crate::Mpc::run) does it itself.
 ///
-/// Any `FnMut(usize, &[I], &mut [I])` closure is a causal predictor.
+/// Any `FnMut(usize, &[I], &mut [I])` closure is a causal predictor that sees the current input
+/// only. A predictor of one scalar channel of the input (speed, say) is a [`Forecaster`](crate::Forecaster)
+/// on a [`Channel`] ([`ChannelPredictor`](crate::ChannelPredictor)).
+///
+/// # Example: a predictor of your own
+///
+/// A linear extrapolation of the last two inputs, which asks the controller to keep two:
+///
+/// ```
+/// use lifedrive_mpc::Predictor;
+///
+/// struct Trend;
+///
+/// impl Predictor<f64> for Trend {
+///     fn predict(&mut self, _step: usize, known: &[f64], out: &mut [f64]) {
+///         let (Some(&now), before) = (known.last(), known.len().checked_sub(2)) else {
+///             return;
+///         };
+///         let slope = before.map_or(0.0, |k| now - known[k]);
+///         for (i, o) in out.iter_mut().enumerate() {
+///             *o = now + slope * i as f64;
+///         }
+///     }
+///
+///     fn history(&self) -> usize {
+///         2
+///     }
+/// }
+///
+/// let mut out = [0.0; 3];
+/// Trend.predict(5, &[1.0, 1.5], &mut out);
+/// assert_eq!(out, [1.5, 2.0, 2.5]);
+/// ```
 pub trait Predictor<I> {
     /// Writes the inputs predicted for steps `step..step + out.len()` into `out`.
     fn predict(&mut self, step: usize, known: &[I], out: &mut [I]);
 
-    /// Whether the predictor needs the future (it then sees the whole input sequence).
+    /// Whether the predictor needs the future (it then sees the true inputs from the current
+    /// step on).
     fn is_oracle(&self) -> bool {
         false
+    }
+
+    /// How many of the latest inputs (the current one included) a causal predictor reads; the
+    /// controller remembers that many. The default is 1, the current input.
+    fn history(&self) -> usize {
+        1
     }
 
     /// Called once at the start of every run (clear any filter state). The default does nothing.
@@ -43,7 +84,7 @@ impl<I, F: FnMut(usize, &[I], &mut [I])> Predictor<I> for F {
     }
 }
 
-/// The true future (an oracle, for studies): `out[i] = inputs[j + i]`.
+/// The true future (an oracle, for studies): `out[i]` is the true input of step `j + i`.
 ///
 /// With a horizon that reaches the end of the run it makes the closed loop equal to the offline
 /// DP optimum.
@@ -51,10 +92,10 @@ impl<I, F: FnMut(usize, &[I], &mut [I])> Predictor<I> for F {
 pub struct PerfectPreview;
 
 impl<I: Clone> Predictor<I> for PerfectPreview {
-    fn predict(&mut self, step: usize, known: &[I], out: &mut [I]) {
-        // The controller never asks beyond the last input (the horizon shrinks), so the source
-        // range has out.len() entries; zip stops early rather than panicking if it had fewer.
-        for (o, w) in out.iter_mut().zip(known.iter().skip(step)) {
+    fn predict(&mut self, _step: usize, known: &[I], out: &mut [I]) {
+        // An oracle's `known` starts at the current step and covers the horizon (the controller
+        // checks); zip stops early rather than panicking if it did not.
+        for (o, w) in out.iter_mut().zip(known) {
             o.clone_from(w);
         }
     }
@@ -218,17 +259,22 @@ impl DecayTable {
     }
 }
 
-/// Read access to a scalar inside an input, and construction of a predicted input around it.
+/// One scalar channel of an input: how to read it, and how to build a whole predicted input
+/// from a predicted value of it.
 ///
-/// [`DecayingRequest`] predicts one scalar (the driver's torque request) and needs to write it
-/// into an input of the model's type; this trait says how. [`Scalar`] is the identity on
-/// `f64` inputs and [`Field`] wraps a getter and a setter closure.
-pub trait Signal<I> {
+/// Scalar predictors ([`DecayingRequest`], any [`Forecaster`](crate::Forecaster) through
+/// [`ChannelPredictor`](crate::ChannelPredictor)) predict one channel (a speed, a torque
+/// request) and need to write it into an input of the model's type; [`Channel::predicted`] is
+/// also where the other channels are derived from the predicted one (a wheel torque request from
+/// a predicted speed, a time stamp advanced). [`Scalar`] is the identity on `f64` inputs,
+/// [`Component`] one entry of a `Vec<f64>` input and [`Field`] a getter and a setter closure.
+pub trait Channel<I> {
     /// The scalar carried by `input`.
     fn get(&self, input: &I) -> f64;
 
-    /// Writes into `out` the input predicted `ahead` steps after `current`, carrying `value`
-    /// (implementations may also advance other fields, such as a time stamp).
+    /// Writes into `out` the input predicted `ahead` steps after `current`, carrying `value` on
+    /// this channel (implementations may derive other fields from it). `ahead = 0` is the
+    /// current step itself, with its measured value.
     fn predicted(&self, current: &I, ahead: usize, value: f64, out: &mut I);
 }
 
@@ -236,7 +282,7 @@ pub trait Signal<I> {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Scalar;
 
-impl Signal<f64> for Scalar {
+impl Channel<f64> for Scalar {
     fn get(&self, input: &f64) -> f64 {
         *input
     }
@@ -246,8 +292,26 @@ impl Signal<f64> for Scalar {
     }
 }
 
+/// Entry `index` of a vector input (`Vec<f64>`): the predicted input is a copy of the current one
+/// with that entry replaced (the entry is left as it is if the input is shorter).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Component(pub usize);
+
+impl Channel<Vec<f64>> for Component {
+    fn get(&self, input: &Vec<f64>) -> f64 {
+        input.get(self.0).copied().unwrap_or(f64::NAN)
+    }
+
+    fn predicted(&self, current: &Vec<f64>, _ahead: usize, value: f64, out: &mut Vec<f64>) {
+        out.clone_from(current);
+        if let Some(v) = out.get_mut(self.0) {
+            *v = value;
+        }
+    }
+}
+
 /// A scalar field of a larger input, given by a getter and a setter: the predicted input is a
-/// copy of the current one with the field replaced.
+/// copy of the current one with the field replaced (the setter may derive other fields).
 #[derive(Debug, Clone, Copy)]
 pub struct Field<G, S> {
     get: G,
@@ -266,7 +330,7 @@ impl<G, S> Field<G, S> {
     }
 }
 
-impl<I: Clone, G: Fn(&I) -> f64, S: Fn(&mut I, f64)> Signal<I> for Field<G, S> {
+impl<I: Clone, G: Fn(&I) -> f64, S: Fn(&mut I, f64)> Channel<I> for Field<G, S> {
     fn get(&self, input: &I) -> f64 {
         (self.get)(input)
     }
@@ -280,25 +344,25 @@ impl<I: Clone, G: Fn(&I) -> f64, S: Fn(&mut I, f64)> Signal<I> for Field<G, S> {
 /// The exponentially decaying request of eqs. (18)-(19) (Borhan et al. 2009):
 /// `M(j + i) = M(j) exp(-i step_s / T_d(M(j)))`, with the current request `M(j)` measured.
 ///
-/// Generic over where the scalar lives in the input ([`Signal`]). Stage 0 of the horizon gets the
+/// Generic over where the scalar lives in the input ([`Channel`]). Stage 0 of the horizon gets the
 /// current input unchanged (`i = 0`); with the paper's 1-s steps, `i step_s = i` seconds as in
 /// eq. (18). A model that needs more than the one scalar (a vehicle speed that follows the
 /// predicted torque through the road-load equation) implements its own [`Predictor`], reusing
 /// [`DecayTable`].
 #[derive(Debug, Clone)]
 pub struct DecayingRequest<S> {
-    signal: S,
+    channel: S,
     table: DecayTable,
     step_s: f64,
 }
 
 impl<S> DecayingRequest<S> {
-    /// The predictor for `signal` with `table` and steps of `step_s` seconds.
+    /// The predictor for `channel` with `table` and steps of `step_s` seconds.
     ///
     /// # Errors
     /// [`MpcError::Setting`] for a table that fails [`DecayTable::validate`] or a `step_s` that
     /// is not finite and positive.
-    pub fn new(signal: S, table: DecayTable, step_s: f64) -> Result<Self, MpcError> {
+    pub fn new(channel: S, table: DecayTable, step_s: f64) -> Result<Self, MpcError> {
         table.validate()?;
         if !(step_s.is_finite() && step_s > 0.0) {
             return Err(setting(
@@ -308,16 +372,16 @@ impl<S> DecayingRequest<S> {
             ));
         }
         Ok(Self {
-            signal,
+            channel,
             table,
             step_s,
         })
     }
 
     /// The paper's predictor: the default table and 1-s steps.
-    pub fn paper(signal: S) -> Self {
+    pub fn paper(channel: S) -> Self {
         Self {
-            signal,
+            channel,
             table: DecayTable::paper(),
             step_s: 1.0,
         }
@@ -329,15 +393,15 @@ impl<S> DecayingRequest<S> {
     }
 }
 
-impl<I, S: Signal<I>> Predictor<I> for DecayingRequest<S> {
+impl<I, S: Channel<I>> Predictor<I> for DecayingRequest<S> {
     fn predict(&mut self, _step: usize, known: &[I], out: &mut [I]) {
         let Some(current) = known.last() else {
             return;
         };
-        let m = self.signal.get(current);
+        let m = self.channel.get(current);
         for (i, o) in out.iter_mut().enumerate() {
             let v = self.table.predict(m, i, self.step_s);
-            self.signal.predicted(current, i, v, o);
+            self.channel.predicted(current, i, v, o);
         }
     }
 }
@@ -445,7 +509,7 @@ mod tests {
     fn predictors_fill_the_buffer() {
         let inputs = [1.0, 2.0, 3.0, 4.0, 5.0];
         let mut out = [0.0; 3];
-        PerfectPreview.predict(1, &inputs, &mut out);
+        PerfectPreview.predict(1, &inputs[1..], &mut out);
         assert_eq!(out, [2.0, 3.0, 4.0]);
         HoldLast.predict(1, &inputs[..2], &mut out);
         assert_eq!(out, [2.0; 3]);
@@ -458,7 +522,7 @@ mod tests {
     }
 
     #[test]
-    fn field_signal_replaces_one_field() {
+    fn field_channel_replaces_one_field() {
         #[derive(Debug, Clone, PartialEq)]
         struct Sample {
             t_s: f64,

@@ -13,10 +13,11 @@ use std::cell::Cell;
 use std::ops::ControlFlow;
 
 use common::{Tracker, serial, tracker_problem};
-use lifedrive_mpc::dp::Storage;
+use lifedrive_mpc::dp::{Model, Storage};
 use lifedrive_mpc::{
-    ClosedLoop, DecayingRequest, HoldLast, Mpc, MpcSettings, PerfectPreview, PlanFollowing,
-    Predictor, RunStatus, Scalar, StepProgress,
+    Arx, ArxSignal, Bounds, ChannelPredictor, Classes, ClosedLoop, DecayingAcceleration,
+    DecayingRequest, HoldLast, MarkovChain, MarkovPath, Mpc, MpcSettings, PerfectPreview,
+    PlanFollowing, Predictor, RunStatus, Scalar, StepProgress,
 };
 
 /// Counts allocations made by the current thread (other test threads do not interfere).
@@ -115,6 +116,84 @@ fn no_allocation_per_step_after_warm_up() {
             let (per_step, total) = run_counted(&mut mpc, &inputs, predictor, &mut out);
             assert_eq!(per_step, [0; STEPS], "{case}: second run");
             assert_eq!(total, 0, "{case}: second run in total");
+        }
+    }
+}
+
+/// A caller stepping the controller itself (`step`, then its own plant) allocates nothing per
+/// step after the first control horizon, with the trained and kinematic predictors too.
+#[test]
+fn stepping_by_hand_allocates_nothing_after_warm_up() {
+    let inputs: Vec<f64> = (0..STEPS).map(|k| (k as f64 * 0.4).sin()).collect();
+    // A sine with a jitter (a pure sine is an exact AR(2) and would make order 3 singular).
+    let train: Vec<f64> = (0..200)
+        .map(|k| (k as f64 * 0.13).sin() * 1.2 + ((k * k) % 7) as f64 * 0.01)
+        .collect();
+    let mut markov = ChannelPredictor::new(
+        MarkovChain::fit(
+            Classes::new(-1.5, 1.5, 8),
+            Classes::new(-0.3, 0.3, 5),
+            MarkovPath::Expected,
+            Bounds::default(),
+            &[&train],
+        )
+        .unwrap(),
+        Scalar,
+    );
+    let mut likely = ChannelPredictor::new(
+        MarkovChain::fit(
+            Classes::new(-1.5, 1.5, 8),
+            Classes::new(-0.3, 0.3, 5),
+            MarkovPath::MostLikely,
+            Bounds::default(),
+            &[&train],
+        )
+        .unwrap(),
+        Scalar,
+    );
+    let mut arx = ChannelPredictor::new(
+        Arx::fit(ArxSignal::Increment, 3, Bounds::default(), &[&train]).unwrap(),
+        Scalar,
+    );
+    let mut accel = ChannelPredictor::new(
+        DecayingAcceleration::new(2.0, 1.0, Bounds::default()).unwrap(),
+        Scalar,
+    );
+    let predictors: [&mut dyn Predictor<f64>; 5] = [
+        &mut HoldLast,
+        &mut markov,
+        &mut likely,
+        &mut arx,
+        &mut accel,
+    ];
+    for (i, predictor) in predictors.into_iter().enumerate() {
+        for (m_p, m_c, following) in [
+            (9, 1, PlanFollowing::Stored),
+            (6, 3, PlanFollowing::Stored),
+            (6, 3, PlanFollowing::Reoptimised),
+        ] {
+            let case = format!("predictor {i}, m_p = {m_p}, m_c = {m_c}, {following:?}");
+            let settings = MpcSettings {
+                plan_following: following,
+                ..MpcSettings::new(m_p, m_c)
+            };
+            let mut mpc = Mpc::new(tracker_problem(serial(Storage::Full)), settings).unwrap();
+            let mut x = vec![0.4, -0.1];
+            let mut xn = vec![0.0; 2];
+            let mut per_step = [0usize; STEPS];
+            mpc.start(None).unwrap();
+            for (j, w) in inputs.iter().enumerate() {
+                let before = allocations();
+                let d = mpc.step(&Tracker, &x, w, predictor).unwrap();
+                let u = d.controls().unwrap();
+                Tracker.step(j, &x, u, w, &(), &mut xn).unwrap();
+                std::mem::swap(&mut x, &mut xn);
+                per_step[j] = allocations() - before;
+            }
+            assert!(
+                per_step[m_c + 1..].iter().all(|&a| a == 0),
+                "{case}: allocations per step {per_step:?}"
+            );
         }
     }
 }

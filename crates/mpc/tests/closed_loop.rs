@@ -358,23 +358,35 @@ fn observer_sees_progress_and_can_cancel() {
 #[derive(Default)]
 struct Recorder {
     oracle: bool,
+    history: usize,
     resets: usize,
     seen: Vec<(usize, usize, usize)>,
+    firsts: Vec<f64>,
 }
 
 impl Predictor<f64> for Recorder {
     fn predict(&mut self, step: usize, known: &[f64], out: &mut [f64]) {
         self.seen.push((step, known.len(), out.len()));
-        HoldLast.predict(step, known, out);
+        self.firsts.push(known[0]);
+        if self.oracle {
+            PerfectPreview.predict(step, known, out);
+        } else {
+            HoldLast.predict(step, known, out);
+        }
     }
     fn is_oracle(&self) -> bool {
         self.oracle
+    }
+    fn history(&self) -> usize {
+        self.history
     }
     fn reset(&mut self) {
         self.resets += 1;
     }
 }
 
+/// A causal predictor sees at most its history, ending at the current step; an oracle the true
+/// inputs from the current step on.
 #[test]
 fn causal_predictors_cannot_look_ahead() {
     let inputs = [0.3, -0.2, 0.1, 0.4, 0.0];
@@ -383,9 +395,10 @@ fn causal_predictors_cannot_look_ahead() {
         MpcSettings::new(3, 1),
     )
     .unwrap();
-    for oracle in [false, true] {
+    for (oracle, history) in [(false, 1), (false, 3), (false, 9), (true, 1)] {
         let mut rec = Recorder {
             oracle,
+            history,
             ..Recorder::default()
         };
         mpc.run(&Tracker, &inputs, &[0.0, 0.0], &mut rec)
@@ -393,9 +406,23 @@ fn causal_predictors_cannot_look_ahead() {
             .unwrap();
         assert_eq!(rec.resets, 1);
         let expected: Vec<_> = (0..5)
-            .map(|j| (j, if oracle { 5 } else { j + 1 }, 3.min(5 - j)))
+            .map(|j| {
+                let seen = if oracle { 5 - j } else { (j + 1).min(history) };
+                (j, seen, 3.min(5 - j))
+            })
             .collect();
-        assert_eq!(rec.seen, expected);
+        assert_eq!(rec.seen, expected, "oracle {oracle}, history {history}");
+        let firsts: Vec<f64> = (0..5usize)
+            .map(|j| {
+                inputs[if oracle {
+                    j
+                } else {
+                    (j + 1).saturating_sub(history)
+                }]
+            })
+            .collect();
+        assert_eq!(rec.firsts, firsts, "oracle {oracle}, history {history}");
+        assert_eq!(mpc.history().len(), 5.min(history));
     }
 }
 

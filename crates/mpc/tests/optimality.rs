@@ -101,7 +101,8 @@ proptest! {
         // current step.
         let mut stale = |j: usize, known: &[Step], out: &mut [Step]| {
             for (i, o) in out.iter_mut().enumerate() {
-                *o = Step { k: j, w: known[j].w + i as f64 };
+                // The current step is the last one a causal predictor sees.
+                *o = Step { k: j, w: known[known.len() - 1].w + i as f64 };
             }
         };
         let predictor: &mut dyn Predictor<Step> = match which {

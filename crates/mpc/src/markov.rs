@@ -1,0 +1,397 @@
+//! A Markov chain over (value, increment) classes of a signal.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::setting;
+use crate::forecast::{Bounds, Scratch};
+use crate::{Forecaster, MpcError};
+
+/// Uniform classes of a scalar: `count` bins of equal width over `min..max`; values outside
+/// fall in the first or last bin.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Classes {
+    /// Lower edge of the first bin.
+    pub min: f64,
+    /// Upper edge of the last bin.
+    pub max: f64,
+    /// Number of bins (at least 1).
+    pub count: usize,
+}
+
+impl Classes {
+    /// `count` bins over `min..max`.
+    pub fn new(min: f64, max: f64, count: usize) -> Self {
+        Self { min, max, count }
+    }
+
+    fn validate(&self, what: &str) -> Result<(), MpcError> {
+        if self.count == 0 {
+            return Err(setting(
+                format!("{what}.count"),
+                0,
+                "at least one class is needed",
+            ));
+        }
+        if !(self.min.is_finite() && self.max.is_finite() && self.min < self.max) {
+            return Err(setting(
+                format!("{what}.min"),
+                format!("{}..{}", self.min, self.max),
+                "the range must be finite with min < max",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The bin of `v` (clamped to the range).
+    pub fn bin(&self, v: f64) -> usize {
+        let t = (v - self.min) / (self.max - self.min) * self.count as f64;
+        if t.is_nan() || t < 0.0 {
+            0
+        } else {
+            (t as usize).min(self.count - 1)
+        }
+    }
+
+    /// The centre of bin `b`.
+    pub fn centre(&self, b: usize) -> f64 {
+        self.min + (b as f64 + 0.5) * (self.max - self.min) / self.count as f64
+    }
+}
+
+/// Which path over the horizon the chain forecasts.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum MarkovPath {
+    /// The expected path (the default): the class distribution is propagated through the
+    /// transition matrix and each step adds the expected increment.
+    #[default]
+    Expected,
+    /// The most likely path: from the current class, the most probable next class at each step
+    /// (the first of equals), adding its increment.
+    MostLikely,
+}
+
+/// A Markov chain over the classes `(value, increment)` of a signal (Sun, Hu, Moura & Sun 2015,
+/// with speed and acceleration), fitted on recorded series by counting transitions.
+///
+/// At a step the signal is in class `s = (bin of v(t), bin of v(t) - v(t - 1))`. The fitted
+/// [`MarkovChain::transition`] matrix holds `P[s][s']`, the observed frequency of `s -> s'`;
+/// a class never left in the training data stays where it is (`P[s][s] = 1`), so every row sums
+/// to 1. Each class carries the mean increment observed in it (the bin centre where it was never
+/// observed). The forecast starts from the measured value and adds, at each step ahead, the
+/// increment of the predicted class ([`MarkovPath`]), kept in the bounds.
+///
+/// The fitted chain serialises (serde), so it is trained once and loaded from RON.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MarkovChain {
+    values: Classes,
+    increments: Classes,
+    path: MarkovPath,
+    bounds: Bounds,
+    /// `P[s][s']`, row-major, `n x n` with `n = values.count * increments.count`.
+    transition: Vec<f64>,
+    /// Mean increment observed in each class.
+    mean_increment: Vec<f64>,
+    /// The two class distributions of an expected-path forecast.
+    #[serde(skip)]
+    scratch: Scratch<(Vec<f64>, Vec<f64>)>,
+}
+
+impl MarkovChain {
+    /// Fits the chain on `series` (each a recorded signal, one value per step) with the given
+    /// classes; forecasts follow `path` and stay in `bounds`.
+    ///
+    /// # Errors
+    /// [`MpcError::Setting`] for bad classes or bounds; [`MpcError::Training`] for a
+    /// non-finite value (naming `series[k][t]`) or no transition at all (every series shorter
+    /// than 3 values).
+    pub fn fit(
+        values: Classes,
+        increments: Classes,
+        path: MarkovPath,
+        bounds: Bounds,
+        series: &[&[f64]],
+    ) -> Result<Self, MpcError> {
+        values.validate("markov.values")?;
+        increments.validate("markov.increments")?;
+        bounds.validate("markov")?;
+        let n = values.count * increments.count;
+        let mut counts = vec![0.0; n * n];
+        let mut inc_sum = vec![0.0; n];
+        let mut inc_n = vec![0usize; n];
+        let class = |v: f64, dv: f64| values.bin(v) * increments.count + increments.bin(dv);
+        let mut transitions = 0usize;
+        for (k, s) in series.iter().enumerate() {
+            if let Some(t) = s.iter().position(|v| !v.is_finite()) {
+                return Err(MpcError::Training {
+                    what: format!("markov chain: series[{k}][{t}]"),
+                    reason: format!("the value {} is not finite", s[t]),
+                });
+            }
+            let mut previous: Option<usize> = None;
+            for t in 1..s.len() {
+                let dv = s[t] - s[t - 1];
+                let c = class(s[t], dv);
+                inc_sum[c] += dv;
+                inc_n[c] += 1;
+                if let Some(p) = previous {
+                    counts[p * n + c] += 1.0;
+                    transitions += 1;
+                }
+                previous = Some(c);
+            }
+        }
+        if transitions == 0 {
+            return Err(MpcError::Training {
+                what: "markov chain".to_owned(),
+                reason: "no transition in the training series (each needs at least 3 values)"
+                    .to_owned(),
+            });
+        }
+        for (s, row) in counts.chunks_mut(n).enumerate() {
+            let total: f64 = row.iter().sum();
+            if total > 0.0 {
+                row.iter_mut().for_each(|p| *p /= total);
+            } else {
+                row[s] = 1.0;
+            }
+        }
+        let mean_increment = (0..n)
+            .map(|s| {
+                if inc_n[s] > 0 {
+                    inc_sum[s] / inc_n[s] as f64
+                } else {
+                    increments.centre(s % increments.count)
+                }
+            })
+            .collect();
+        Ok(Self {
+            values,
+            increments,
+            path,
+            bounds,
+            transition: counts,
+            mean_increment,
+            scratch: Scratch::default(),
+        })
+    }
+
+    /// Number of classes.
+    pub fn classes(&self) -> usize {
+        self.values.count * self.increments.count
+    }
+
+    /// The transition matrix, row-major (`classes() x classes()`).
+    pub fn transition(&self) -> &[f64] {
+        &self.transition
+    }
+
+    /// The mean increment of each class.
+    pub fn mean_increments(&self) -> &[f64] {
+        &self.mean_increment
+    }
+
+    /// The same chain forecasting along `path`.
+    pub fn with_path(mut self, path: MarkovPath) -> Self {
+        self.path = path;
+        self
+    }
+
+    /// The class of the value `v` reached with increment `dv`.
+    pub fn class(&self, v: f64, dv: f64) -> usize {
+        self.values.bin(v) * self.increments.count + self.increments.bin(dv)
+    }
+
+    /// Checks a deserialised chain: classes, sizes, and rows that are probability
+    /// distributions.
+    ///
+    /// # Errors
+    /// [`MpcError::Setting`] or [`MpcError::Training`] naming the entry.
+    pub fn validate(&self) -> Result<(), MpcError> {
+        self.values.validate("markov.values")?;
+        self.increments.validate("markov.increments")?;
+        self.bounds.validate("markov")?;
+        let n = self.classes();
+        let bad = |reason: String| MpcError::Training {
+            what: "markov chain".to_owned(),
+            reason,
+        };
+        if self.transition.len() != n * n || self.mean_increment.len() != n {
+            return Err(bad(format!(
+                "{n} classes need {} transition entries and {n} mean increments, got {} and {}",
+                n * n,
+                self.transition.len(),
+                self.mean_increment.len()
+            )));
+        }
+        for (s, row) in self.transition.chunks(n).enumerate() {
+            let sum: f64 = row.iter().sum();
+            if row.iter().any(|p| !(0.0..=1.0).contains(p)) || (sum - 1.0).abs() > 1e-9 {
+                return Err(bad(format!(
+                    "row {s} of the transition matrix is not a distribution (sums to {sum})"
+                )));
+            }
+        }
+        if let Some(s) = self.mean_increment.iter().position(|v| !v.is_finite()) {
+            return Err(bad(format!(
+                "the mean increment of class {s} is not finite"
+            )));
+        }
+        Ok(())
+    }
+}
+
+impl Forecaster for MarkovChain {
+    fn forecast(&mut self, recent: &[f64], out: &mut [f64]) {
+        let Some(&v0) = recent.last() else {
+            return;
+        };
+        let dv = match recent {
+            [.., before, now] => now - before,
+            _ => 0.0,
+        };
+        let n = self.classes();
+        let start = self.class(v0, dv);
+        let mut value = v0;
+        match self.path {
+            MarkovPath::MostLikely => {
+                let mut s = start;
+                for (i, o) in out.iter_mut().enumerate() {
+                    if i > 0 {
+                        let row = self.transition.get(s * n..(s + 1) * n).unwrap_or(&[]);
+                        // The first of the most probable classes (rows are distributions).
+                        let mut best = s;
+                        let mut p_best = -1.0;
+                        for (c, &p) in row.iter().enumerate() {
+                            if p > p_best {
+                                best = c;
+                                p_best = p;
+                            }
+                        }
+                        s = best;
+                        let dv = self.mean_increment.get(s).copied().unwrap_or(0.0);
+                        value = self.bounds.clamp(value + dv);
+                    }
+                    *o = value;
+                }
+            }
+            MarkovPath::Expected => {
+                let (p, q) = &mut self.scratch.0;
+                p.clear();
+                p.resize(n, 0.0);
+                q.clear();
+                q.resize(n, 0.0);
+                if let Some(p0) = p.get_mut(start) {
+                    *p0 = 1.0;
+                }
+                for (i, o) in out.iter_mut().enumerate() {
+                    if i > 0 {
+                        q.fill(0.0);
+                        for (s, &ps) in p.iter().enumerate() {
+                            if ps == 0.0 {
+                                continue;
+                            }
+                            let row = self.transition.get(s * n..(s + 1) * n).unwrap_or(&[]);
+                            for (qc, &pc) in q.iter_mut().zip(row) {
+                                *qc += ps * pc;
+                            }
+                        }
+                        std::mem::swap(p, q);
+                        let expected: f64 =
+                            p.iter().zip(&self.mean_increment).map(|(a, b)| a * b).sum();
+                        value = self.bounds.clamp(value + expected);
+                    }
+                    *o = value;
+                }
+            }
+        }
+    }
+
+    fn history(&self) -> usize {
+        2
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn trip(n: usize) -> Vec<f64> {
+        // Accelerate, cruise, brake, stop: a speed-like series.
+        (0..n)
+            .map(|t| {
+                let t = t as f64;
+                (t * 1.5).min(20.0).min((n as f64 - t) * 2.0).max(0.0)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn rows_are_distributions_and_round_trip() -> Result<(), MpcError> {
+        let a = trip(60);
+        let b = trip(35);
+        let chain = MarkovChain::fit(
+            Classes::new(0.0, 25.0, 10),
+            Classes::new(-3.0, 3.0, 6),
+            MarkovPath::Expected,
+            Bounds::new(0.0, f64::INFINITY),
+            &[&a, &b],
+        )?;
+        let n = chain.classes();
+        for row in chain.transition().chunks(n) {
+            assert!((row.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        }
+        chain.validate()?;
+        let text = ron::to_string(&chain).map_err(|e| setting("ron", e, "serialise"))?;
+        let back: MarkovChain = ron::from_str(&text).map_err(|e| setting("ron", e, "parse"))?;
+        assert_eq!(back, chain);
+        Ok(())
+    }
+
+    #[test]
+    fn constant_series_gives_a_constant_path() -> Result<(), MpcError> {
+        let flat = vec![12.0; 50];
+        for path in [MarkovPath::Expected, MarkovPath::MostLikely] {
+            let mut chain = MarkovChain::fit(
+                Classes::new(0.0, 25.0, 10),
+                Classes::new(-3.0, 3.0, 7),
+                path,
+                Bounds::default(),
+                &[&flat],
+            )?;
+            let mut out = [0.0; 8];
+            chain.forecast(&[12.0, 12.0], &mut out);
+            assert_eq!(out, [12.0; 8], "{path:?}");
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn training_errors_name_the_sample() {
+        let bad = [1.0, f64::NAN];
+        let e = MarkovChain::fit(
+            Classes::new(0.0, 1.0, 2),
+            Classes::new(-1.0, 1.0, 2),
+            MarkovPath::Expected,
+            Bounds::default(),
+            &[&[1.0, 2.0, 3.0], &bad],
+        )
+        .err();
+        assert_eq!(
+            e.map(|e| e.to_string()).as_deref(),
+            Some("markov chain: series[1][1]: the value NaN is not finite")
+        );
+        let e = MarkovChain::fit(
+            Classes::new(0.0, 1.0, 0),
+            Classes::new(-1.0, 1.0, 2),
+            MarkovPath::Expected,
+            Bounds::default(),
+            &[&[1.0, 2.0, 3.0]],
+        )
+        .err();
+        assert_eq!(
+            e.map(|e| e.to_string()).as_deref(),
+            Some("setting `markov.values.count` = 0: at least one class is needed")
+        );
+    }
+}
