@@ -1,7 +1,9 @@
 //! Closed-loop runtime against the prediction horizon `m_p` (ids `mpc_horizon/<m_p>`), and the
 //! same DP solves driven by a bare hand-written loop (ids `bare_dp/<m_p>`) to measure the
 //! wrapper's overhead; `mpc_overhead/<m_p>` pairs the two in every iteration and prints the
-//! fastest of each, which stays meaningful on a loaded machine.
+//! fastest of each, which stays meaningful on a loaded machine. `mpc_step/<predictor>/<m_p>`
+//! measures one `Mpc::step` (the controller's latency per step, the caller owning the plant)
+//! and prints its median and 99th percentile.
 //!
 //! The synthetic problem has the shape of the EMS horizon problem: an engaged gear (categorical,
 //! 3) and a continuous state (51 points) as states, a torque split (21 points) and a gear command
@@ -13,7 +15,10 @@ use std::time::{Duration, Instant};
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use lifedrive_mpc::dp::{Axis, Model, NoTerminalCost, Problem, Settings, Solver, Storage};
-use lifedrive_mpc::{DecayingRequest, Mpc, MpcSettings, PerfectPreview, Scalar};
+use lifedrive_mpc::{
+    Arx, ArxSignal, Bounds, ChannelPredictor, Classes, DecayingRequest, MarkovChain, MarkovPath,
+    Mpc, MpcSettings, PerfectPreview, Predictor, Scalar,
+};
 
 struct Gearbox;
 
@@ -207,5 +212,85 @@ fn mpc_overhead(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, mpc_horizon, mpc_preview, bare_dp, mpc_overhead);
+/// The predictors of `mpc_step`, fitted on a longer series of the same kind as the inputs.
+fn step_predictors() -> Vec<(&'static str, Box<dyn Predictor<f64>>)> {
+    let train: Vec<f64> = (0..2000)
+        .map(|k| 40.0 + 30.0 * (k as f64 * 0.31).sin() + 10.0 * (k as f64 * 1.1).cos())
+        .collect();
+    let markov = MarkovChain::fit(
+        Classes::new(0.0, 80.0, 16),
+        Classes::new(-20.0, 20.0, 10),
+        MarkovPath::Expected,
+        Bounds::default(),
+        &[&train],
+    )
+    .unwrap();
+    let arx = Arx::fit(ArxSignal::Level, 3, Bounds::default(), &[&train]).unwrap();
+    vec![
+        ("exp-decay", Box::new(DecayingRequest::paper(Scalar))),
+        ("markov", Box::new(ChannelPredictor::new(markov, Scalar))),
+        ("arx", Box::new(ChannelPredictor::new(arx, Scalar))),
+    ]
+}
+
+/// One controller step at a time (the plant stepped by hand between them), cycling through the
+/// inputs; prints the median and 99th percentile of the per-step latency.
+fn mpc_step(c: &mut Criterion) {
+    let inputs = inputs();
+    let mut group = c.benchmark_group("mpc_step");
+    for (name, mut predictor) in step_predictors() {
+        for m_p in [5, 9, 15] {
+            let mut mpc = Mpc::new(problem(Storage::PolicyOnly), MpcSettings::new(m_p, 1)).unwrap();
+            mpc.start(None).unwrap();
+            let mut x = X0;
+            let mut xn = [0.0; 2];
+            let mut data = Loss::default();
+            let mut j = 0usize;
+            let mut latencies: Vec<f64> = Vec::with_capacity(1 << 16);
+            let id = BenchmarkId::new(name, m_p);
+            group.bench_function(id, |b| {
+                b.iter_custom(|iters| {
+                    let mut total = Duration::ZERO;
+                    for _ in 0..iters {
+                        let w = inputs[j % STEPS];
+                        let t = Instant::now();
+                        let d = mpc.step(&Gearbox, &x, &w, predictor.as_mut()).unwrap();
+                        let elapsed = t.elapsed();
+                        let u = d.controls().unwrap();
+                        Gearbox.prepare(j, u, &w, &mut data);
+                        Gearbox.step(j, &x, u, &w, &data, &mut xn).unwrap();
+                        x = xn;
+                        j += 1;
+                        total += elapsed;
+                        if latencies.len() < latencies.capacity() {
+                            latencies.push(elapsed.as_secs_f64());
+                        }
+                    }
+                    total
+                })
+            });
+            latencies.sort_unstable_by(f64::total_cmp);
+            let n = latencies.len();
+            if n > 0 {
+                let rank = |q: usize| latencies[((q * n).div_ceil(100)).clamp(1, n) - 1];
+                eprintln!(
+                    "mpc_step/{name}/{m_p}: {n} steps, median {:.1} us, p99 {:.1} us, max {:.1} us",
+                    rank(50) * 1e6,
+                    rank(99) * 1e6,
+                    latencies[n - 1] * 1e6
+                );
+            }
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    mpc_horizon,
+    mpc_preview,
+    bare_dp,
+    mpc_overhead,
+    mpc_step
+);
 criterion_main!(benches);
