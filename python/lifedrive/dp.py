@@ -1,0 +1,55 @@
+"""The generic dynamic-programming engine for vectorised numpy models (DPM's way).
+
+A model is a Python function called once per stage on numpy arrays of the whole state x control
+grid::
+
+    def model(k, x, u, w):
+        # k: stage index (0 .. horizon-1)
+        # x: tuple of arrays, one per state axis, shape (n_nodes, 1)
+        # u: tuple of arrays, one per control axis, shape (1, n_controls)
+        # w: tuple of floats, this stage's exogenous inputs (``inputs[i][k]``)
+        x_next = (x[0] + u[0],)            # one array per state, broadcast to (n_nodes, n_controls)
+        cost = u[0] ** 2 + x[0] ** 2       # stage cost
+        infeasible = None                  # or a boolean array; +inf costs are infeasible too
+        return x_next, cost, infeasible
+
+Every output broadcasts to ``(n_nodes, n_controls)`` (a DPM model's ``X{i}``, ``C{1}``, ``I``);
+nodes and controls run with the first axis fastest. The Rust engine calls the function once per
+stage of the backward pass and caches its arrays, so its inner loop never calls Python; the
+forward pass calls it once per stage with one row (``n_nodes = 1``) at the actual state. A
+terminal cost ``F(x_N)`` is added to the cost of the last stage (``k == horizon - 1``) at
+``x_next``: the engine evaluates the last stage exactly at the next states, so this is the same.
+
+The options of the Rust crate: continuous (uniform or grid) and categorical axes, true infinite
+or DPM's finite infeasibility, renormalised interpolation, full or policy-only storage, hard,
+penalty and level-set final constraints, value- and policy-based forward passes.
+"""
+
+from ._lifedrive import Axis, DpResult, FinalConstraint, Problem, solve, two_tanks_rust
+
+__all__ = [
+    "Axis",
+    "DpResult",
+    "FinalConstraint",
+    "Problem",
+    "solve",
+    "two_tanks_rust",
+    "hard",
+    "penalty",
+    "level_set",
+]
+
+
+def hard(lo, hi):
+    """A hard final-state target ``[lo, hi]`` (see :meth:`FinalConstraint.hard`)."""
+    return FinalConstraint.hard(lo, hi)
+
+
+def penalty(lo, hi, weights):
+    """A linear penalty outside ``[lo, hi]`` (see :meth:`FinalConstraint.penalty`)."""
+    return FinalConstraint.penalty(lo, hi, weights)
+
+
+def level_set(lo, hi):
+    """The level-set final constraint on ``[lo, hi]`` (see :meth:`FinalConstraint.level_set`)."""
+    return FinalConstraint.level_set(lo, hi)

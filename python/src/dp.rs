@@ -1,0 +1,944 @@
+//! `lifedrive.dp`: the generic DP engine for vectorised Python (numpy) models.
+//!
+//! The model is a Python function `model(k, x, u, w) -> (x_next, cost, infeasible)` called on
+//! numpy arrays of the whole state x control grid of stage `k` (DPM's way): `x[i]` has shape
+//! `(n_nodes, 1)`, `u[j]` shape `(1, n_controls)`, so numpy broadcasting gives every output the
+//! shape `(n_nodes, n_controls)`. [`PyModel::prepare`] calls it once per stage (for the first
+//! control the engine prepares) and caches the arrays; the engine's inner loop ([`PyModel::step`])
+//! only reads the cache and never calls Python. The forward pass, at off-grid states, calls the
+//! model once per stage with one row (`(1, n_controls)` arrays).
+
+use std::ops::ControlFlow;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+
+use lifedrive_dp::{
+    Axis, FinalConstraint, ForwardMode, Infeasibility, InfiniteCorners, Model, NoTerminalCost,
+    Problem, Progress, Settings, Solver, Status, Storage, TargetBox, Trajectory,
+};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
+
+use crate::{arrays, errors};
+
+// ---------------------------------------------------------------------------------------------
+// Axes, constraints, problems
+
+/// One state or control axis: `uniform`, `grid` (any increasing points) or `categorical`.
+#[pyclass(module = "lifedrive.dp", name = "Axis", frozen, from_py_object)]
+#[derive(Clone)]
+pub(crate) struct PyAxis {
+    inner: Axis,
+}
+
+#[pymethods]
+impl PyAxis {
+    /// `n` equidistant points from `lo` to `hi` (continuous, interpolated).
+    #[staticmethod]
+    fn uniform(name: &str, lo: f64, hi: f64, n: usize) -> PyResult<Self> {
+        Axis::uniform(name, lo, hi, n)
+            .map(|inner| Self { inner })
+            .map_err(errors::dp)
+    }
+
+    /// Strictly increasing points (continuous, interpolated).
+    #[staticmethod]
+    fn grid(name: &str, points: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let p = arrays::vec_f64(points, "points")?;
+        Axis::grid(name, p)
+            .map(|inner| Self { inner })
+            .map_err(errors::dp)
+    }
+
+    /// Exact values (a gear): never interpolated.
+    #[staticmethod]
+    fn categorical(name: &str, values: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let v = arrays::vec_f64(values, "values")?;
+        Axis::categorical(name, v)
+            .map(|inner| Self { inner })
+            .map_err(errors::dp)
+    }
+
+    /// The axis' name.
+    #[getter]
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+
+    /// The axis' points.
+    #[getter]
+    fn points<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        arrays::to_np(py, self.inner.points())
+    }
+
+    fn __len__(&self) -> usize {
+        self.inner.len()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Axis(name={:?}, kind={:?}, n={}, lo={}, hi={})",
+            self.inner.name(),
+            self.inner.kind(),
+            self.inner.len(),
+            self.inner.lo(),
+            self.inner.hi()
+        )
+    }
+}
+
+/// A final-state constraint: `hard`, `penalty` or `level_set` on a target box.
+#[pyclass(
+    module = "lifedrive.dp",
+    name = "FinalConstraint",
+    frozen,
+    from_py_object
+)]
+#[derive(Clone)]
+pub(crate) struct PyFinalConstraint {
+    inner: FinalConstraint,
+}
+
+fn target(lo: &Bound<'_, PyAny>, hi: &Bound<'_, PyAny>) -> PyResult<TargetBox> {
+    Ok(TargetBox::new(
+        arrays::vec_f64(lo, "lo")?,
+        arrays::vec_f64(hi, "hi")?,
+    ))
+}
+
+#[pymethods]
+impl PyFinalConstraint {
+    /// Final states outside `[lo, hi]` are infeasible (DynaProg's `rift`); `±inf` leaves a
+    /// component free.
+    #[staticmethod]
+    fn hard(lo: &Bound<'_, PyAny>, hi: &Bound<'_, PyAny>) -> PyResult<Self> {
+        Ok(Self {
+            inner: FinalConstraint::Hard(target(lo, hi)?),
+        })
+    }
+
+    /// A linear penalty `sum_i weights_i * distance_i` outside `[lo, hi]`.
+    #[staticmethod]
+    fn penalty(
+        lo: &Bound<'_, PyAny>,
+        hi: &Bound<'_, PyAny>,
+        weights: &Bound<'_, PyAny>,
+    ) -> PyResult<Self> {
+        Ok(Self {
+            inner: FinalConstraint::Penalty {
+                target: target(lo, hi)?,
+                weights: arrays::vec_f64(weights, "weights")?,
+            },
+        })
+    }
+
+    /// The level-set method (Elbert et al. 2013) for the target `[lo, hi]`.
+    #[staticmethod]
+    fn level_set(lo: &Bound<'_, PyAny>, hi: &Bound<'_, PyAny>) -> PyResult<Self> {
+        Ok(Self {
+            inner: FinalConstraint::LevelSet(target(lo, hi)?),
+        })
+    }
+
+    fn __repr__(&self) -> String {
+        format!("FinalConstraint({:?})", self.inner)
+    }
+}
+
+/// States, controls, final constraint and settings, validated once.
+#[pyclass(module = "lifedrive.dp", name = "Problem", frozen, from_py_object)]
+#[derive(Clone)]
+pub(crate) struct PyProblem {
+    inner: Problem,
+}
+
+#[pymethods]
+impl PyProblem {
+    /// `infeasibility_penalty`: `None` for true infinity (default), a number for DPM's finite
+    /// `MyInf`; `renormalise`: interpolate next to infeasible nodes with the finite corners;
+    /// `storage`: `"full"` or `"policy_only"`; `threads`: `None` (all cores) or a count.
+    #[new]
+    #[pyo3(signature = (states, controls, final_constraint = None, *, infeasibility_penalty = None,
+        renormalise = false, storage = "full", threads = None))]
+    fn new(
+        states: Vec<PyAxis>,
+        controls: Vec<PyAxis>,
+        final_constraint: Option<PyFinalConstraint>,
+        infeasibility_penalty: Option<f64>,
+        renormalise: bool,
+        storage: &str,
+        threads: Option<usize>,
+    ) -> PyResult<Self> {
+        let storage = match storage {
+            "full" => Storage::Full,
+            "policy_only" => Storage::PolicyOnly,
+            other => {
+                return Err(errors::input(format!(
+                    "`storage` is {other:?}: expected \"full\" or \"policy_only\""
+                )));
+            }
+        };
+        let settings = Settings {
+            infeasibility: match infeasibility_penalty {
+                None => Infeasibility::Infinite,
+                Some(penalty) => Infeasibility::Finite { penalty },
+            },
+            infinite_corners: if renormalise {
+                InfiniteCorners::Renormalise
+            } else {
+                InfiniteCorners::Infeasible
+            },
+            storage,
+            threads,
+            ..Settings::default()
+        };
+        let p = Problem::new(
+            states.into_iter().map(|a| a.inner).collect(),
+            controls.into_iter().map(|a| a.inner).collect(),
+        )
+        .and_then(|p| match final_constraint {
+            Some(c) => p.with_final_constraint(c.inner),
+            None => Ok(p),
+        })
+        .and_then(|p| p.with_settings(settings))
+        .map_err(errors::dp)?;
+        Ok(Self { inner: p })
+    }
+
+    /// Number of state nodes (product of the state axes' lengths).
+    #[getter]
+    fn state_nodes(&self) -> usize {
+        self.inner.state_nodes()
+    }
+
+    /// Number of controls (product of the control axes' lengths).
+    #[getter]
+    fn control_count(&self) -> usize {
+        self.inner.control_count()
+    }
+
+    /// The state axes.
+    #[getter]
+    fn states(&self) -> Vec<PyAxis> {
+        self.inner
+            .states()
+            .iter()
+            .map(|a| PyAxis { inner: a.clone() })
+            .collect()
+    }
+
+    /// The control axes.
+    #[getter]
+    fn controls(&self) -> Vec<PyAxis> {
+        self.inner
+            .controls()
+            .iter()
+            .map(|a| PyAxis { inner: a.clone() })
+            .collect()
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The vectorised Python model
+
+/// One stage's model outputs on the whole grid, row `node`, column `control`.
+struct StageTable {
+    stage: usize,
+    /// `cost[node * n_ctrl + c]`, `+inf` where infeasible.
+    cost: Vec<f64>,
+    /// `next[(node * n_ctrl + c) * ns + i]`.
+    next: Vec<f64>,
+    /// Whether control `c` is feasible at some node.
+    control_ok: Vec<bool>,
+}
+
+/// What [`PyModel::prepare`] hands to [`PyModel::step`]: the stage table and the control index.
+#[derive(Default)]
+pub(crate) struct StageRef {
+    table: Option<Arc<StageTable>>,
+    control: usize,
+}
+
+/// The model outputs at one off-grid state (forward pass): one row of every control.
+struct Row {
+    stage: usize,
+    x: Vec<f64>,
+    cost: Vec<f64>,
+    next: Vec<f64>,
+}
+
+/// A vectorised Python model behind the engine's [`Model`] trait.
+struct PyModel {
+    fun: Py<PyAny>,
+    ns: usize,
+    n_nodes: usize,
+    n_ctrl: usize,
+    state_points: Vec<Vec<f64>>,
+    state_strides: Vec<usize>,
+    control_points: Vec<Vec<f64>>,
+    control_strides: Vec<usize>,
+    /// `x[i]`, shape `(n_nodes, 1)`, read-only.
+    grid_x: Vec<Py<PyAny>>,
+    /// `u[j]`, shape `(1, n_ctrl)`, read-only.
+    grid_u: Vec<Py<PyAny>>,
+    /// The exogenous inputs of every stage, `[k][i]`.
+    inputs: Vec<Vec<f64>>,
+    cache: Mutex<Option<Arc<StageTable>>>,
+    row: Mutex<Option<Row>>,
+    error: Mutex<Option<PyErr>>,
+    failed: AtomicBool,
+    forward: AtomicBool,
+    python_calls: AtomicU64,
+}
+
+/// Index of `x` among `points` (exact up to rounding), if it is one.
+fn node_index(points: &[f64], x: f64) -> Option<usize> {
+    let i = points.partition_point(|&p| p < x);
+    let tol = 1e-12 * (1.0 + x.abs());
+    [i.checked_sub(1), Some(i)]
+        .into_iter()
+        .flatten()
+        .find(|&j| points.get(j).is_some_and(|&p| (p - x).abs() <= tol))
+}
+
+fn strides(points: &[Vec<f64>]) -> Vec<usize> {
+    let mut s = Vec::with_capacity(points.len());
+    let mut acc = 1;
+    for p in points {
+        s.push(acc);
+        acc *= p.len();
+    }
+    s
+}
+
+impl PyModel {
+    fn new(
+        py: Python<'_>,
+        fun: Py<PyAny>,
+        problem: &Problem,
+        inputs: Vec<Vec<f64>>,
+    ) -> PyResult<Self> {
+        let state_points: Vec<Vec<f64>> = problem
+            .states()
+            .iter()
+            .map(|a| a.points().to_vec())
+            .collect();
+        let control_points: Vec<Vec<f64>> = problem
+            .controls()
+            .iter()
+            .map(|a| a.points().to_vec())
+            .collect();
+        let (n_nodes, n_ctrl) = (problem.state_nodes(), problem.control_count());
+        let state_strides = strides(&state_points);
+        let control_strides = strides(&control_points);
+        let mut grid_x = Vec::new();
+        for (i, p) in state_points.iter().enumerate() {
+            let col: Vec<f64> = (0..n_nodes)
+                .map(|n| p[(n / state_strides[i]) % p.len()])
+                .collect();
+            grid_x.push(readonly(py, col, (n_nodes, 1))?);
+        }
+        let nu = control_points.len();
+        let mut control_values = vec![0.0; n_ctrl * nu];
+        for c in 0..n_ctrl {
+            for (j, p) in control_points.iter().enumerate() {
+                control_values[c * nu + j] = p[(c / control_strides[j]) % p.len()];
+            }
+        }
+        let mut grid_u = Vec::new();
+        for j in 0..nu {
+            let row: Vec<f64> = (0..n_ctrl).map(|c| control_values[c * nu + j]).collect();
+            grid_u.push(readonly(py, row, (1, n_ctrl))?);
+        }
+        Ok(Self {
+            fun,
+            ns: state_points.len(),
+            n_nodes,
+            n_ctrl,
+            state_points,
+            state_strides,
+            control_points,
+            control_strides,
+            grid_x,
+            grid_u,
+            inputs,
+            cache: Mutex::new(None),
+            row: Mutex::new(None),
+            error: Mutex::new(None),
+            failed: AtomicBool::new(false),
+            forward: AtomicBool::new(false),
+            python_calls: AtomicU64::new(0),
+        })
+    }
+
+    /// Keeps the first error of a callback; the solve is then cancelled after the stage.
+    fn fail(&self, err: PyErr) {
+        if let Ok(mut slot) = self.error.lock() {
+            if slot.is_none() {
+                *slot = Some(err);
+            }
+        }
+        self.failed.store(true, Ordering::SeqCst);
+    }
+
+    fn take_error(&self) -> Option<PyErr> {
+        self.error.lock().ok().and_then(|mut e| e.take())
+    }
+
+    fn control_index(&self, u: &[f64]) -> Option<usize> {
+        let mut c = 0;
+        for ((p, s), &v) in self.control_points.iter().zip(&self.control_strides).zip(u) {
+            c += node_index(p, v)? * s;
+        }
+        Some(c)
+    }
+
+    fn node(&self, x: &[f64]) -> Option<usize> {
+        let mut n = 0;
+        for ((p, s), &v) in self.state_points.iter().zip(&self.state_strides).zip(x) {
+            n += node_index(p, v)? * s;
+        }
+        Some(n)
+    }
+
+    /// Calls the model on `x` (arrays of `rows` rows) and the control grid; returns the costs
+    /// (`+inf` where infeasible) and next states, row-major `[row][control]`.
+    fn call(
+        &self,
+        py: Python<'_>,
+        stage: usize,
+        x: Vec<Py<PyAny>>,
+        rows: usize,
+    ) -> PyResult<(Vec<f64>, Vec<f64>)> {
+        self.python_calls.fetch_add(1, Ordering::Relaxed);
+        let w = self.inputs.get(stage).cloned().unwrap_or_default();
+        let xs = PyTuple::new(py, x)?;
+        let us = PyTuple::new(py, self.grid_u.iter().map(|a| a.clone_ref(py)))?;
+        let ws = PyTuple::new(py, w)?;
+        let out = self.fun.bind(py).call1((stage, xs, us, ws))?;
+        let context = |what: &str| format!("the model at stage {stage}: {what}");
+        let out: Bound<'_, PyTuple> = out.cast_into().map_err(|_| {
+            errors::raise(
+                py,
+                "ModelError",
+                context("must return a tuple (x_next, cost, infeasible)"),
+            )
+        })?;
+        if out.len() != 3 {
+            return Err(errors::raise(
+                py,
+                "ModelError",
+                context(&format!(
+                    "returned {} values; expected (x_next, cost, infeasible)",
+                    out.len()
+                )),
+            ));
+        }
+        let shape = (rows, self.n_ctrl);
+        let n = rows * self.n_ctrl;
+        let mut cost = full(py, &out.get_item(1)?, shape, "cost", stage)?;
+        let infeasible = out.get_item(2)?;
+        if !infeasible.is_none() {
+            let inf = full_bool(py, &infeasible, shape, stage)?;
+            for (c, &bad) in cost.iter_mut().zip(&inf) {
+                if bad {
+                    *c = f64::INFINITY;
+                }
+            }
+        }
+        let xn_obj = out.get_item(0)?;
+        let xn_len = xn_obj.len().map_err(|_| {
+            errors::raise(
+                py,
+                "ModelError",
+                context("`x_next` must be a sequence of arrays, one per state"),
+            )
+        })?;
+        if xn_len != self.ns {
+            return Err(errors::raise(
+                py,
+                "ModelError",
+                context(&format!(
+                    "`x_next` has {xn_len} arrays for {} states",
+                    self.ns
+                )),
+            ));
+        }
+        let mut next = vec![0.0; n * self.ns];
+        for i in 0..self.ns {
+            let xi = full(
+                py,
+                &xn_obj.get_item(i)?,
+                shape,
+                &format!("x_next[{i}]"),
+                stage,
+            )?;
+            for (e, &v) in xi.iter().enumerate() {
+                // An infeasible entry's next state is never read; NaN there is fine (DPM's way).
+                next[e * self.ns + i] = if cost[e] == f64::INFINITY { 0.0 } else { v };
+            }
+        }
+        Ok((cost, next))
+    }
+
+    fn stage_table(&self, stage: usize) -> PyResult<Arc<StageTable>> {
+        Python::attach(|py| {
+            let x = self.grid_x.iter().map(|a| a.clone_ref(py)).collect();
+            let (cost, next) = self.call(py, stage, x, self.n_nodes)?;
+            let mut control_ok = vec![false; self.n_ctrl];
+            for row in cost.chunks_exact(self.n_ctrl) {
+                for (ok, &c) in control_ok.iter_mut().zip(row) {
+                    *ok |= c < f64::INFINITY;
+                }
+            }
+            Ok(Arc::new(StageTable {
+                stage,
+                cost,
+                next,
+                control_ok,
+            }))
+        })
+    }
+
+    /// The outputs at an off-grid state (forward pass), one model call per stage and state.
+    fn off_grid(&self, stage: usize, x: &[f64], c: usize, x_next: &mut [f64]) -> Option<f64> {
+        let mut row = self.row.lock().ok()?;
+        let fresh = matches!(&*row, Some(r) if r.stage == stage && r.x == x);
+        if !fresh {
+            let res = Python::attach(|py| -> PyResult<Row> {
+                let mut cols = Vec::with_capacity(self.ns);
+                for &xi in x {
+                    cols.push(readonly(py, vec![xi; 1], (1, 1))?);
+                }
+                let (cost, next) = self.call(py, stage, cols, 1)?;
+                Ok(Row {
+                    stage,
+                    x: x.to_vec(),
+                    cost,
+                    next,
+                })
+            });
+            match res {
+                Ok(r) => *row = Some(r),
+                Err(e) => {
+                    self.fail(e);
+                    return None;
+                }
+            }
+        }
+        let r = row.as_ref()?;
+        let cost = *r.cost.get(c)?;
+        if cost == f64::INFINITY {
+            return None;
+        }
+        x_next.copy_from_slice(r.next.get(c * self.ns..(c + 1) * self.ns)?);
+        Some(cost)
+    }
+}
+
+/// A read-only numpy array of `shape` holding `v`.
+fn readonly(py: Python<'_>, v: Vec<f64>, shape: (usize, usize)) -> PyResult<Py<PyAny>> {
+    let a = PyArray1::from_vec(py, v).reshape([shape.0, shape.1])?;
+    a.call_method1("setflags", (false,))?;
+    Ok(a.into_any().unbind())
+}
+
+/// `obj` broadcast to `shape` as a row-major `float64` vector.
+fn full(
+    py: Python<'_>,
+    obj: &Bound<'_, PyAny>,
+    shape: (usize, usize),
+    what: &str,
+    stage: usize,
+) -> PyResult<Vec<f64>> {
+    let np = py.import("numpy")?;
+    let b = np
+        .getattr("broadcast_to")?
+        .call1((obj, (shape.0, shape.1)))
+        .and_then(|b| np.getattr("ascontiguousarray")?.call1((b, "float64")))
+        .map_err(|e| {
+            let got = obj
+                .getattr("shape")
+                .map(|s| s.to_string())
+                .unwrap_or_else(|_| "a scalar".to_owned());
+            errors::raise(
+                py,
+                "ModelError",
+                format!(
+                    "the model at stage {stage}: `{what}` of shape {got} does not broadcast to \
+                     (n_nodes, n_controls) = ({}, {}): {e}",
+                    shape.0, shape.1
+                ),
+            )
+        })?;
+    let a: PyReadonlyArray2<'_, f64> = b.extract()?;
+    Ok(a.as_array().iter().copied().collect())
+}
+
+/// `obj` broadcast to `shape` as booleans.
+fn full_bool(
+    py: Python<'_>,
+    obj: &Bound<'_, PyAny>,
+    shape: (usize, usize),
+    stage: usize,
+) -> PyResult<Vec<bool>> {
+    Ok(full(py, obj, shape, "infeasible", stage)?
+        .into_iter()
+        .map(|v| v != 0.0)
+        .collect())
+}
+
+impl Model for PyModel {
+    type Input = ();
+    type StageData = StageRef;
+
+    fn prepare(&self, stage: usize, u: &[f64], _input: &(), data: &mut StageRef) -> bool {
+        if self.failed.load(Ordering::Relaxed) {
+            return false;
+        }
+        let Some(c) = self.control_index(u) else {
+            self.fail(errors::input(format!(
+                "stage {stage}: control {u:?} is not on the control grid (per-stage control \
+                 bounds are not supported for Python models)"
+            )));
+            return false;
+        };
+        data.control = c;
+        if self.forward.load(Ordering::Relaxed) {
+            // Forward passes evaluate off-grid states only: no whole-grid call.
+            data.table = None;
+            return true;
+        }
+        let Ok(mut cache) = self.cache.lock() else {
+            return false;
+        };
+        let table = match &*cache {
+            Some(t) if t.stage == stage => t.clone(),
+            _ => match self.stage_table(stage) {
+                Ok(t) => {
+                    *cache = Some(t.clone());
+                    t
+                }
+                Err(e) => {
+                    self.fail(e);
+                    return false;
+                }
+            },
+        };
+        let ok = table.control_ok.get(c).copied().unwrap_or(false);
+        data.table = Some(table);
+        ok
+    }
+
+    fn step(
+        &self,
+        stage: usize,
+        x: &[f64],
+        _u: &[f64],
+        _input: &(),
+        data: &StageRef,
+        x_next: &mut [f64],
+    ) -> Option<f64> {
+        let c = data.control;
+        if let (Some(t), Some(n)) = (&data.table, self.node(x)) {
+            let e = n * self.n_ctrl + c;
+            let cost = *t.cost.get(e)?;
+            if cost == f64::INFINITY {
+                return None;
+            }
+            x_next.copy_from_slice(t.next.get(e * self.ns..(e + 1) * self.ns)?);
+            return Some(cost);
+        }
+        self.off_grid(stage, x, c, x_next)
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Results
+
+/// The outcome of a DP solve and its forward simulation, with numpy trajectories.
+#[pyclass(module = "lifedrive.dp", name = "DpResult", frozen)]
+pub(crate) struct PyDpResult {
+    /// `solved`, `infeasible`, `initial_state_infeasible`, `no_feasible_control`,
+    /// `target_missed` or `cancelled`.
+    #[pyo3(get)]
+    status: String,
+    /// The stage the status names (`infeasible`, `no_feasible_control`, `cancelled`).
+    #[pyo3(get)]
+    status_stage: Option<usize>,
+    /// Sum of the stage costs and the terminal cost.
+    #[pyo3(get)]
+    total_cost: f64,
+    /// The terminal cost.
+    #[pyo3(get)]
+    terminal_cost: f64,
+    /// The final level-set value (`<= 0`: the target is met).
+    #[pyo3(get)]
+    final_level: f64,
+    states: Vec<f64>,
+    controls: Vec<f64>,
+    stage_costs: Vec<f64>,
+    ns: usize,
+    nu: usize,
+    /// The state axes' names.
+    #[pyo3(get)]
+    state_names: Vec<String>,
+    /// The control axes' names.
+    #[pyo3(get)]
+    control_names: Vec<String>,
+    /// `(state, control)` evaluations of the backward pass.
+    #[pyo3(get)]
+    evaluations: u64,
+    /// Calls of the Python model (0 for a Rust model).
+    #[pyo3(get)]
+    python_calls: u64,
+    /// Bytes the solver allocated.
+    #[pyo3(get)]
+    memory_bytes: u64,
+}
+
+fn status_parts(s: Status) -> (String, Option<usize>) {
+    match s {
+        Status::Solved => ("solved".into(), None),
+        Status::Infeasible { stage } => ("infeasible".into(), Some(stage)),
+        Status::InitialStateInfeasible => ("initial_state_infeasible".into(), None),
+        Status::NoFeasibleControl { stage } => ("no_feasible_control".into(), Some(stage)),
+        Status::TargetMissed { .. } => ("target_missed".into(), None),
+        Status::Cancelled { stage } => ("cancelled".into(), Some(stage)),
+        _ => ("unknown".into(), None),
+    }
+}
+
+impl PyDpResult {
+    fn new(t: &Trajectory, evaluations: u64, python_calls: u64, memory_bytes: u64) -> Self {
+        let (status, status_stage) = status_parts(t.status());
+        let first = t.first_stage();
+        let stages = t.stages();
+        let mut states = Vec::new();
+        let mut controls = Vec::new();
+        for k in first..=first + stages {
+            states.extend_from_slice(t.state(k));
+        }
+        for k in first..first + stages {
+            controls.extend_from_slice(t.control(k));
+        }
+        Self {
+            status,
+            status_stage,
+            total_cost: t.total_cost(),
+            terminal_cost: t.terminal_cost(),
+            final_level: t.final_level(),
+            states,
+            controls,
+            stage_costs: t.stage_costs().to_vec(),
+            ns: t.state_names().len(),
+            nu: t.control_names().len(),
+            state_names: t.state_names().to_vec(),
+            control_names: t.control_names().to_vec(),
+            evaluations,
+            python_calls,
+            memory_bytes,
+        }
+    }
+}
+
+fn matrix<'py>(py: Python<'py>, v: &[f64], cols: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let rows = v.len().checked_div(cols).unwrap_or(0);
+    PyArray1::from_slice(py, v).reshape([rows, cols])
+}
+
+#[pymethods]
+impl PyDpResult {
+    /// States along the optimum, shape `(stages + 1, n_states)`.
+    #[getter]
+    fn states<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        matrix(py, &self.states, self.ns)
+    }
+
+    /// Controls along the optimum, shape `(stages, n_controls)`.
+    #[getter]
+    fn controls<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        matrix(py, &self.controls, self.nu)
+    }
+
+    /// Stage costs along the optimum, shape `(stages,)`.
+    #[getter]
+    fn stage_costs<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        arrays::to_np(py, &self.stage_costs)
+    }
+
+    /// Everything as a plain dict (lists, not arrays).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("status", &self.status)?;
+        d.set_item("status_stage", self.status_stage)?;
+        d.set_item("total_cost", self.total_cost)?;
+        d.set_item("terminal_cost", self.terminal_cost)?;
+        d.set_item("final_level", self.final_level)?;
+        d.set_item("state_names", &self.state_names)?;
+        d.set_item("control_names", &self.control_names)?;
+        d.set_item("states", self.states(py)?.call_method0("tolist")?)?;
+        d.set_item("controls", self.controls(py)?.call_method0("tolist")?)?;
+        d.set_item("stage_costs", &self.stage_costs)?;
+        d.set_item("evaluations", self.evaluations)?;
+        d.set_item("python_calls", self.python_calls)?;
+        d.set_item("memory_bytes", self.memory_bytes)?;
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "DpResult(status={:?}, total_cost={}, stages={})",
+            self.status,
+            self.total_cost,
+            self.stage_costs.len()
+        )
+    }
+}
+
+fn forward_mode(name: &str) -> PyResult<ForwardMode> {
+    match name {
+        "value" => Ok(ForwardMode::ValueBased),
+        "policy" => Ok(ForwardMode::PolicyBased),
+        other => Err(errors::input(format!(
+            "`forward` is {other:?}: expected \"value\" or \"policy\""
+        ))),
+    }
+}
+
+/// Solves `problem` over `horizon` stages for the vectorised Python `model` and simulates from
+/// `x0` (see the module docs of `lifedrive.dp`).
+#[pyfunction]
+#[pyo3(signature = (model, problem, horizon, x0, *, inputs = None, forward = "value"))]
+fn solve(
+    py: Python<'_>,
+    model: Py<PyAny>,
+    problem: &PyProblem,
+    horizon: usize,
+    x0: &Bound<'_, PyAny>,
+    inputs: Option<Vec<Bound<'_, PyAny>>>,
+    forward: &str,
+) -> PyResult<PyDpResult> {
+    let mode = forward_mode(forward)?;
+    let x0 = arrays::finite_vec(x0, "x0")?;
+    if !model.bind(py).is_callable() {
+        return Err(errors::input(
+            "`model` must be callable as model(k, x, u, w)",
+        ));
+    }
+    let mut w = vec![Vec::new(); horizon];
+    for (i, obj) in inputs.unwrap_or_default().iter().enumerate() {
+        let v = arrays::finite_vec(obj, &format!("inputs[{i}]"))?;
+        if v.len() != horizon {
+            return Err(errors::input(format!(
+                "`inputs[{i}]` has {} values for a horizon of {horizon} stages",
+                v.len()
+            )));
+        }
+        for (row, x) in w.iter_mut().zip(v) {
+            row.push(x);
+        }
+    }
+    let pm = PyModel::new(py, model, &problem.inner, w)?;
+    let mut solver = Solver::<PyModel>::new(problem.inner.clone(), horizon).map_err(errors::dp)?;
+    let stage_inputs = vec![(); horizon];
+    let outcome = py.detach(|| {
+        let mut observer = |_: &Progress| {
+            if pm.failed.load(Ordering::Relaxed) {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        };
+        let mut solution =
+            solver.solve_observed(&pm, &stage_inputs, &NoTerminalCost, &mut observer)?;
+        let report = solution.report().clone();
+        pm.forward.store(true, Ordering::SeqCst);
+        let t = solution.simulate(&x0, mode)?;
+        Ok::<_, lifedrive_dp::DpError>((t, report))
+    });
+    if let Some(e) = pm.take_error() {
+        return Err(e);
+    }
+    let (t, report) = outcome.map_err(errors::dp)?;
+    Ok(PyDpResult::new(
+        &t,
+        report.evaluations,
+        pm.python_calls.load(Ordering::Relaxed),
+        report.memory_bytes,
+    ))
+}
+
+/// The Rust two-tank benchmark (`lifedrive_dp::benchmarks::TwoTanks`) on `states^2` nodes and
+/// `controls^2` controls over `stages` stages of `ts_s`, with `constraint` `"level_set"`,
+/// `"hard"` or `"none"` on the target `[0.5, 1]^2`, from `x(0) = 0`: the reference a numpy
+/// model is compared with.
+#[pyfunction]
+#[pyo3(signature = (states = 51, controls = 21, stages = 200, ts_s = 0.01, constraint = "level_set",
+    *, infeasibility_penalty = None, forward = "value", threads = None))]
+#[allow(clippy::too_many_arguments)]
+fn two_tanks_rust(
+    py: Python<'_>,
+    states: usize,
+    controls: usize,
+    stages: usize,
+    ts_s: f64,
+    constraint: &str,
+    infeasibility_penalty: Option<f64>,
+    forward: &str,
+    threads: Option<usize>,
+) -> PyResult<PyDpResult> {
+    use lifedrive_dp::benchmarks::TwoTanks;
+    let mode = forward_mode(forward)?;
+    let fc = match constraint {
+        "level_set" => FinalConstraint::LevelSet(TwoTanks::target()),
+        "hard" => FinalConstraint::Hard(TwoTanks::target()),
+        "none" => FinalConstraint::None,
+        other => {
+            return Err(errors::input(format!(
+                "`constraint` is {other:?}: expected \"level_set\", \"hard\" or \"none\""
+            )));
+        }
+    };
+    let settings = Settings {
+        infeasibility: match infeasibility_penalty {
+            None => Infeasibility::Infinite,
+            Some(penalty) => Infeasibility::Finite { penalty },
+        },
+        threads,
+        ..Settings::default()
+    };
+    let problem = TwoTanks::problem(states, controls)
+        .and_then(|p| p.with_final_constraint(fc))
+        .and_then(|p| p.with_settings(settings))
+        .map_err(errors::dp)?;
+    let model = TwoTanks::new(ts_s);
+    let (t, report) = py
+        .detach(|| {
+            let mut solver = Solver::<TwoTanks>::new(problem, stages)?;
+            let inputs = vec![(); stages];
+            let mut solution = solver.solve(&model, &inputs, &NoTerminalCost)?;
+            let report = solution.report().clone();
+            let t = solution.simulate(&[0.0, 0.0], mode)?;
+            Ok::<_, lifedrive_dp::DpError>((t, report))
+        })
+        .map_err(errors::dp)?;
+    Ok(PyDpResult::new(
+        &t,
+        report.evaluations,
+        0,
+        report.memory_bytes,
+    ))
+}
+
+/// Adds the DP classes and functions.
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyAxis>()?;
+    m.add_class::<PyFinalConstraint>()?;
+    m.add_class::<PyProblem>()?;
+    m.add_class::<PyDpResult>()?;
+    m.add_function(wrap_pyfunction!(solve, m)?)?;
+    m.add_function(wrap_pyfunction!(two_tanks_rust, m)?)?;
+    Ok(())
+}

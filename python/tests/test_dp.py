@@ -1,0 +1,146 @@
+"""lifedrive.dp: the vectorised numpy model against the Rust model, options, and errors."""
+
+import sys
+import pathlib
+
+import numpy as np
+import pytest
+
+import lifedrive
+from lifedrive import dp
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "examples"))
+import two_tanks  # noqa: E402  (python/examples/two_tanks.py)
+
+
+@pytest.mark.parametrize(
+    "constraint, final",
+    [
+        ("level_set", dp.level_set([0.5, 0.5], [1.0, 1.0])),
+        ("hard", dp.hard([0.5, 0.5], [1.0, 1.0])),
+    ],
+)
+@pytest.mark.parametrize("forward", ["value", "policy"])
+def test_numpy_two_tanks_gives_the_rust_cost(constraint, final, forward):
+    # A small grid over the full 2 s; the same problem as the Rust benchmark model.
+    problem = dp.Problem(
+        states=[dp.Axis.uniform("x1", 0.0, 1.0, 11), dp.Axis.uniform("x2", 0.0, 1.0, 11)],
+        controls=[dp.Axis.uniform("u1", 0.0, 1.0, 5), dp.Axis.uniform("u2", 0.0, 1.0, 5)],
+        final_constraint=final,
+    )
+    res = dp.solve(two_tanks.two_tanks, problem, horizon=200, x0=[0.0, 0.0], forward=forward)
+    ref = dp.two_tanks_rust(11, 5, 200, two_tanks.TS, constraint, forward=forward)
+    assert res.status == ref.status
+    assert res.total_cost == ref.total_cost  # to the last digit
+    np.testing.assert_array_equal(res.states, ref.states)
+    np.testing.assert_array_equal(res.controls, ref.controls)
+    assert res.evaluations == ref.evaluations
+    # Once per backward stage on the grid, once per forward stage at the actual state.
+    assert res.python_calls <= 2 * 200
+
+
+def test_finite_penalty_matches_rust():
+    problem = dp.Problem(
+        states=[dp.Axis.uniform("x1", 0.0, 1.0, 11), dp.Axis.uniform("x2", 0.0, 1.0, 11)],
+        controls=[dp.Axis.uniform("u1", 0.0, 1.0, 5), dp.Axis.uniform("u2", 0.0, 1.0, 5)],
+        final_constraint=dp.hard([0.5, 0.5], [1.0, 1.0]),
+        infeasibility_penalty=1e4,
+    )
+    res = dp.solve(two_tanks.two_tanks, problem, horizon=50, x0=[0.0, 0.0])
+    ref = dp.two_tanks_rust(11, 5, 50, two_tanks.TS, "hard", infeasibility_penalty=1e4)
+    assert res.total_cost == ref.total_cost
+    assert res.status == ref.status
+
+
+def integrator_problem(**kw):
+    return dp.Problem([dp.Axis.uniform("x", -2.0, 2.0, 41)], [dp.Axis.uniform("u", -1.0, 1.0, 21)], **kw)
+
+
+def test_scalar_integrator_with_inputs_and_infeasibility():
+    # x' = x + u - w, cost u^2 + x^2, u > 0.5 forbidden at even stages.
+    w = np.linspace(0.0, 0.1, 10)
+
+    def model(k, x, u, w):
+        assert x[0].shape == (41, 1) or x[0].shape == (1, 1)
+        assert u[0].shape == (1, 21)
+        bad = (u[0] > 0.5) & (k % 2 == 0)
+        return (x[0] + u[0] - w[0],), u[0] ** 2 + x[0] ** 2, np.broadcast_to(bad, (x[0].shape[0], 21))
+
+    res = dp.solve(model, integrator_problem(), horizon=10, x0=[1.0], inputs=[w])
+    assert res.status == "solved"
+    assert res.states.shape == (11, 1) and res.controls.shape == (10, 1)
+    assert all(res.controls[k, 0] <= 0.5 for k in range(0, 10, 2))
+    np.testing.assert_allclose(res.states[1:, 0], res.states[:-1, 0] + res.controls[:, 0] - w)
+    d = res.to_dict()
+    assert d["status"] == "solved" and len(d["stage_costs"]) == 10
+    assert d["total_cost"] == pytest.approx(sum(d["stage_costs"]) + d["terminal_cost"])
+
+
+def test_model_exception_propagates():
+    def model(k, x, u, w):
+        if k == 3:
+            raise RuntimeError("boom at three")
+        return (x[0] + u[0],), u[0] ** 2, None
+
+    with pytest.raises(RuntimeError, match="boom at three"):
+        dp.solve(model, integrator_problem(), horizon=6, x0=[0.0])
+
+
+def test_model_nan_is_a_model_error_naming_the_stage():
+    def model(k, x, u, w):
+        cost = np.where(u[0] > 0.9, np.nan, u[0] ** 2) + 0 * x[0]
+        return (x[0] + u[0],), cost, None
+
+    with pytest.raises(lifedrive.errors.ModelError, match="stage"):
+        dp.solve(model, integrator_problem(), horizon=4, x0=[0.0])
+
+
+def test_model_wrong_shape_is_a_model_error():
+    def model(k, x, u, w):
+        return (x[0] + u[0],), np.zeros(7), None
+
+    with pytest.raises(lifedrive.errors.ModelError, match=r"does not broadcast"):
+        dp.solve(model, integrator_problem(), horizon=4, x0=[0.0])
+
+
+def test_model_wrong_state_count():
+    def model(k, x, u, w):
+        return (x[0] + u[0], x[0]), u[0] ** 2, None
+
+    with pytest.raises(ValueError, match="2 arrays for 1 states"):
+        dp.solve(model, integrator_problem(), horizon=4, x0=[0.0])
+
+
+def test_bad_input_from_python():
+    with pytest.raises(ValueError, match="x0"):
+        dp.solve(lambda *a: None, integrator_problem(), horizon=4, x0=[np.nan])
+    with pytest.raises(ValueError, match="forward"):
+        dp.solve(lambda *a: None, integrator_problem(), horizon=4, x0=[0.0], forward="sideways")
+    with pytest.raises(ValueError, match=r"inputs\[0\]"):
+        dp.solve(lambda *a: None, integrator_problem(), horizon=4, x0=[0.0], inputs=[np.zeros(3)])
+    with pytest.raises(lifedrive.errors.InputError):
+        dp.Axis.uniform("x", 1.0, 0.0, 5)
+    with pytest.raises(ValueError):
+        dp.Problem([dp.Axis.uniform("x", 0, 1, 3)], [], final_constraint=dp.hard([0, 0], [1, 1]))
+    with pytest.raises(ValueError, match="storage"):
+        integrator_problem(storage="tape")
+
+
+def test_categorical_state_and_policy_only_storage():
+    # A gear state 0/1/2 following a gear command, shift cost 1, target gear 2 at the end.
+    def model(k, x, u, w):
+        shift = np.where(x[0] == u[0], 0.0, 1.0)
+        return (np.broadcast_to(u[0], shift.shape),), shift + 0.1 * u[0], None
+
+    problem = dp.Problem(
+        [dp.Axis.categorical("gear", [0.0, 1.0, 2.0])],
+        [dp.Axis.categorical("cmd", [0.0, 1.0, 2.0])],
+        final_constraint=dp.hard([2.0], [2.0]),
+        storage="policy_only",
+    )
+    res = dp.solve(model, problem, horizon=5, x0=[0.0], forward="policy")
+    assert res.status == "solved"
+    assert res.states[-1, 0] == 2.0
+    # Stay in gear 0 for free, shift once at the last stage: 1 + 0.1 * 2.
+    np.testing.assert_array_equal(res.controls[:, 0], [0.0, 0.0, 0.0, 0.0, 2.0])
+    assert res.total_cost == pytest.approx(1.2)
