@@ -1,0 +1,92 @@
+"""lifedrive.ems: the Python DP and MPC equal `speed4e dp --json` / `speed4e mpc --json` to the
+last digit on a short cycle (the CLI is run from the test through cargo)."""
+
+import json
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+import lifedrive
+from lifedrive import cycles, ems
+
+KEYS = [
+    "strategy", "cycle", "beta", "distance_km", "energy_kwh", "energy_kwh_per_100km",
+    "damage_per_cycle", "fatigue_life_km", "service_life_km", "limiting_part", "shifts",
+    "fatigue_deviation_sq", "damage_ratio",
+]
+
+
+@pytest.fixture(scope="module")
+def short_cycle(tmp_path_factory):
+    # Accelerate to 50 km/h, cruise, brake to rest (the ems crate's README cycle), 1-s samples.
+    v = [1.4 * k for k in range(11)] + [14.0] * 8 + [2.0 * k for k in range(7, -1, -1)]
+    c = cycles.from_arrays(np.array(v), step_s=1.0, name="short")
+    path = tmp_path_factory.mktemp("cycle") / "short.csv"
+    c.save(path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def study(request):
+    root = request.config.rootpath.parent
+    return root, ems.Ems.load(root / "maps" / "speed4e")
+
+
+def cli(root, *args):
+    cmd = ["cargo", "run", "--quiet", "-p", "speed4e", "--"] + list(args)
+    out = subprocess.run(cmd, cwd=root, check=True, capture_output=True, text=True, env=os.environ)
+    return json.loads(out.stdout)
+
+
+def test_dp_equals_the_cli_json(study, short_cycle):
+    root, s = study
+    tables = s.stage_tables(cycles.load(short_cycle))
+    for p in (1, 14):
+        r = s.dp(tables, ems.paper_beta(p))
+        want = cli(root, "dp", "--json", "--p", str(p), "--cycle", str(short_cycle))
+        got = r.to_dict()
+        for k in KEYS:
+            assert got[k] == want[k], k
+        traj = r.trajectory()
+        assert traj["gear"].shape == (len(tables),)
+        assert traj["battery_power_w"].dtype == np.float64
+
+
+def test_dp_sweep_equals_single_solves(study, short_cycle):
+    _, s = study
+    tables = s.stage_tables(cycles.load(short_cycle))
+    betas = [ems.paper_beta(1), ems.paper_beta(14)]
+    sweep = s.dp_sweep(tables, betas)
+    for b, r in zip(betas, sweep):
+        one = s.dp(tables, b)
+        assert r.beta == b
+        assert r.energy_kwh == one.energy_kwh
+        assert r.service_life_km == one.service_life_km
+
+
+@pytest.mark.parametrize("predictor", ["exp-decay", "hold", "perfect"])
+def test_mpc_equals_the_cli_json(study, short_cycle, predictor):
+    root, s = study
+    tables = s.stage_tables(cycles.load(short_cycle))
+    r = s.mpc(tables, ems.paper_beta(14), prediction_horizon=5, predictor=predictor)
+    want = cli(
+        root, "mpc", "--json", "--p", "14", "--horizon", "5", "--predictor", predictor,
+        "--cycle", str(short_cycle),
+    )
+    got = r.to_dict()
+    for k in KEYS + ["fallbacks"]:
+        assert got[k] == want[k], k
+
+
+def test_ems_errors(study, tmp_path):
+    _, s = study
+    with pytest.raises(FileNotFoundError):
+        ems.Ems.load(tmp_path)
+    with pytest.raises(lifedrive.errors.InputError, match="predictor"):
+        s.mpc(s.stage_tables(cycles.from_arrays(np.zeros(5))), 1.0, predictor="crystal-ball")
+    with pytest.raises(ValueError, match="beta"):
+        s.dp(s.stage_tables(cycles.from_arrays(np.zeros(5))), float("nan"))
+    with pytest.raises(ValueError):
+        ems.paper_beta(99)
