@@ -50,10 +50,10 @@ pub(crate) fn map_f64<'py>(
     field: &str,
     f: impl Fn(f64) -> f64,
 ) -> PyResult<Bound<'py, PyAny>> {
-    if let Ok(x) = obj.extract::<f64>() {
-        if !obj.hasattr("shape")? {
-            return Ok(pyo3::types::PyFloat::new(obj.py(), f(x)).into_any());
-        }
+    if let Ok(x) = obj.extract::<f64>()
+        && !obj.hasattr("shape")?
+    {
+        return Ok(pyo3::types::PyFloat::new(obj.py(), f(x)).into_any());
     }
     let arr = as_float_array(obj, field)?;
     let shape = arr.getattr("shape")?;

@@ -374,10 +374,10 @@ impl PyModel {
 
     /// Keeps the first error of a callback; the solve is then cancelled after the stage.
     fn fail(&self, err: PyErr) {
-        if let Ok(mut slot) = self.error.lock() {
-            if slot.is_none() {
-                *slot = Some(err);
-            }
+        if let Ok(mut slot) = self.error.lock()
+            && slot.is_none()
+        {
+            *slot = Some(err);
         }
         self.failed.store(true, Ordering::SeqCst);
     }
@@ -853,7 +853,7 @@ fn solve(
         };
         let mut solution =
             solver.solve_observed(&pm, &stage_inputs, &NoTerminalCost, &mut observer)?;
-        let report = solution.report().clone();
+        let report = *solution.report();
         pm.forward.store(true, Ordering::SeqCst);
         let t = solution.simulate(&x0, mode)?;
         Ok::<_, lifedrive_dp::DpError>((t, report))
@@ -919,7 +919,7 @@ fn two_tanks_rust(
             let mut solver = Solver::<TwoTanks>::new(problem, stages)?;
             let inputs = vec![(); stages];
             let mut solution = solver.solve(&model, &inputs, &NoTerminalCost)?;
-            let report = solution.report().clone();
+            let report = *solution.report();
             let t = solution.simulate(&[0.0, 0.0], mode)?;
             Ok::<_, lifedrive_dp::DpError>((t, report))
         })

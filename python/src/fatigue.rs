@@ -235,7 +235,7 @@ impl PyGearPart {
     #[getter]
     fn pitting_curve(&self) -> PyWoehlerCurve {
         PyWoehlerCurve {
-            inner: self.inner.pitting_curve().clone(),
+            inner: *self.inner.pitting_curve(),
         }
     }
 
