@@ -1,0 +1,338 @@
+"""Type stubs of the native module lifedrive._lifedrive (re-exported by the submodules)."""
+
+from os import PathLike
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union, overload
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__version__: str
+
+_Path = Union[str, PathLike]
+_F64 = NDArray[np.float64]
+
+# ----- lifedrive.cycles -------------------------------------------------------------------
+
+class Cycle:
+    """A validated drive cycle: uniform time from 0, speeds in m/s, grades (rise over run)."""
+
+    @staticmethod
+    def load(path: _Path) -> "Cycle":
+        """Reads a FASTSim CSV cycle; the name is the file stem."""
+    @staticmethod
+    def from_arrays(
+        speed_m_s: ArrayLike, grade: Optional[ArrayLike] = None, step_s: float = 1.0, name: str = "cycle"
+    ) -> "Cycle":
+        """Builds a cycle sampled every ``step_s`` seconds from t = 0; grade defaults to zeros."""
+    def save(self, path: _Path) -> None:
+        """Writes FASTSim CSV (``time_seconds,speed_meters_per_second,grade``), exactly."""
+    @property
+    def name(self) -> str:
+        """The cycle's name."""
+    @property
+    def time_s(self) -> _F64:
+        """Sample times, s."""
+    @property
+    def speed_m_s(self) -> _F64:
+        """Speeds, m/s."""
+    @property
+    def grade(self) -> _F64:
+        """Grades (rise over run)."""
+    @property
+    def step_s(self) -> float:
+        """Sample step, s."""
+    @property
+    def duration_s(self) -> float:
+        """Duration, s."""
+    @property
+    def distance_m(self) -> float:
+        """Distance, m."""
+    def __len__(self) -> int: ...
+
+# ----- lifedrive.fatigue ------------------------------------------------------------------
+
+_FloatOrArray = Union[float, ArrayLike]
+
+class WoehlerCurve:
+    """A two-slope S-N curve ``N(S)``: slope ``k_1`` above the knee, ``k_2`` below."""
+
+    def __init__(
+        self,
+        k_1: float,
+        nd_cycles: float,
+        sd_mpa: float,
+        miner: str = "elementary",
+        k_2: Optional[float] = None,
+        long_life_slope: Optional[float] = None,
+        static_limit_mpa: Optional[float] = None,
+    ) -> None:
+        """``miner``: ``original``, ``elementary``, ``haibach`` or ``iso_long_life``."""
+    @property
+    def k_1(self) -> float:
+        """Slope above the knee."""
+    @property
+    def k_2(self) -> float:
+        """Slope below the knee (infinity: no damage below it)."""
+    @property
+    def nd_cycles(self) -> float:
+        """Cycles at the knee."""
+    @property
+    def sd_mpa(self) -> float:
+        """Stress at the knee, N/mm^2."""
+    @property
+    def static_limit_mpa(self) -> float:
+        """Static limit, N/mm^2."""
+    def cycles(self, stress_mpa: _FloatOrArray) -> Any:
+        """Cycles to failure at a stress (float or array, same shape out)."""
+    def stress_mpa(self, n_cycles: _FloatOrArray) -> Any:
+        """Stress at a number of cycles (float or array)."""
+    def damage_per_cycle(self, stress_mpa: _FloatOrArray) -> Any:
+        """``1 / N(S)`` (float or array)."""
+    def damage(self, stress_mpa: ArrayLike, cycles: ArrayLike) -> float:
+        """Miner damage ``sum n_i / N(S_i)`` of a collective."""
+    def life(self, stress_mpa: ArrayLike, cycles: ArrayLike, history_length: float) -> float:
+        """Fatigue life ``history_length / D`` of a collective."""
+    def is_overload(self, stress_mpa: float) -> bool:
+        """Whether a stress exceeds the static limit."""
+
+def fatigue_life(history_length: float, damage: float) -> float:
+    """``history_length / damage`` (infinite for no damage)."""
+
+def service_life(lives: Dict[str, float]) -> Tuple[str, float]:
+    """The limiting part and its life: the minimum over ``lives``."""
+
+class GearPart:
+    """One gear of a mesh from its RON specification."""
+
+    @staticmethod
+    def load(path: _Path) -> "GearPart":
+        """Reads and validates a gear part from a RON file."""
+    @staticmethod
+    def from_ron(text: str, source: str = "<string>") -> "GearPart":
+        """Parses a gear part from RON text."""
+    def with_face_width(self, face_width_mm: float) -> "GearPart":
+        """The same part with another face width, mm."""
+    @property
+    def name(self) -> str:
+        """The part's name."""
+    @property
+    def has_bending(self) -> bool:
+        """Whether tooth-root bending is modelled."""
+    @property
+    def knee_torque_nm(self) -> float:
+        """Input torque at the pitting knee, N m."""
+    @property
+    def static_torque_nm(self) -> float:
+        """Input torque at the pitting static limit, N m."""
+    @property
+    def pitting_curve(self) -> WoehlerCurve:
+        """The pitting Woehler curve."""
+    def contact_stress_mpa(self, torque_nm: _FloatOrArray) -> Any:
+        """Flank contact stress ``sigma_H``, N/mm^2 (float or array)."""
+    def root_stress_mpa(self, torque_nm: _FloatOrArray) -> Optional[Any]:
+        """Tooth-root stress ``sigma_F``, N/mm^2, or None without a bending model."""
+    def damage(self, torque_nm: ArrayLike, speed_rad_s: ArrayLike, dt_s: ArrayLike) -> Dict[str, Any]:
+        """Damage of a load history per mode and flank."""
+
+# ----- lifedrive.dp -----------------------------------------------------------------------
+
+class Axis:
+    """One state or control axis."""
+
+    @staticmethod
+    def uniform(name: str, lo: float, hi: float, n: int) -> "Axis":
+        """``n`` equidistant points from ``lo`` to ``hi``."""
+    @staticmethod
+    def grid(name: str, points: ArrayLike) -> "Axis":
+        """Strictly increasing points."""
+    @staticmethod
+    def categorical(name: str, values: ArrayLike) -> "Axis":
+        """Exact values, never interpolated."""
+    @property
+    def name(self) -> str:
+        """The axis' name."""
+    @property
+    def points(self) -> _F64:
+        """The axis' points."""
+    def __len__(self) -> int: ...
+
+class FinalConstraint:
+    """A final-state constraint on a target box."""
+
+    @staticmethod
+    def hard(lo: ArrayLike, hi: ArrayLike) -> "FinalConstraint":
+        """Final states outside ``[lo, hi]`` are infeasible."""
+    @staticmethod
+    def penalty(lo: ArrayLike, hi: ArrayLike, weights: ArrayLike) -> "FinalConstraint":
+        """A linear penalty outside ``[lo, hi]``."""
+    @staticmethod
+    def level_set(lo: ArrayLike, hi: ArrayLike) -> "FinalConstraint":
+        """The level-set method for ``[lo, hi]``."""
+
+class Problem:
+    """States, controls, final constraint and settings."""
+
+    def __init__(
+        self,
+        states: Sequence[Axis],
+        controls: Sequence[Axis],
+        final_constraint: Optional[FinalConstraint] = None,
+        *,
+        infeasibility_penalty: Optional[float] = None,
+        renormalise: bool = False,
+        storage: str = "full",
+        threads: Optional[int] = None,
+    ) -> None:
+        """Validates the problem once."""
+    @property
+    def state_nodes(self) -> int:
+        """Number of state nodes."""
+    @property
+    def control_count(self) -> int:
+        """Number of controls."""
+    @property
+    def states(self) -> List[Axis]:
+        """The state axes."""
+    @property
+    def controls(self) -> List[Axis]:
+        """The control axes."""
+
+class DpResult:
+    """A DP solve and its forward simulation."""
+
+    status: str
+    status_stage: Optional[int]
+    total_cost: float
+    terminal_cost: float
+    final_level: float
+    state_names: List[str]
+    control_names: List[str]
+    evaluations: int
+    python_calls: int
+    memory_bytes: int
+    @property
+    def states(self) -> _F64:
+        """States, shape ``(stages + 1, n_states)``."""
+    @property
+    def controls(self) -> _F64:
+        """Controls, shape ``(stages, n_controls)``."""
+    @property
+    def stage_costs(self) -> _F64:
+        """Stage costs, shape ``(stages,)``."""
+    def to_dict(self) -> Dict[str, Any]:
+        """Everything as a plain dict."""
+
+Model = Callable[[int, Tuple[_F64, ...], Tuple[_F64, ...], Tuple[float, ...]], Tuple[Sequence[ArrayLike], ArrayLike, Optional[ArrayLike]]]
+
+def solve(
+    model: Model,
+    problem: Problem,
+    horizon: int,
+    x0: ArrayLike,
+    *,
+    inputs: Optional[Sequence[ArrayLike]] = None,
+    forward: str = "value",
+) -> DpResult:
+    """Solves ``problem`` over ``horizon`` stages for a vectorised model and simulates from ``x0``."""
+
+def two_tanks_rust(
+    states: int = 51,
+    controls: int = 21,
+    stages: int = 200,
+    ts_s: float = 0.01,
+    constraint: str = "level_set",
+    *,
+    infeasibility_penalty: Optional[float] = None,
+    forward: str = "value",
+    threads: Optional[int] = None,
+) -> DpResult:
+    """The Rust two-tank benchmark model, for comparison with a numpy model."""
+
+# ----- lifedrive.ems ----------------------------------------------------------------------
+
+class StageTables:
+    """The stage tables of one cycle."""
+
+    @property
+    def cycle_name(self) -> str:
+        """The cycle's name."""
+    @property
+    def step_s(self) -> float:
+        """Step, s."""
+    @property
+    def distance_m(self) -> float:
+        """Distance, m."""
+    def __len__(self) -> int: ...
+
+class EmsResult:
+    """The outcome of one strategy on one cycle."""
+
+    @property
+    def strategy(self) -> str: ...
+    @property
+    def beta(self) -> float: ...
+    @property
+    def cycle(self) -> str: ...
+    @property
+    def distance_km(self) -> float: ...
+    @property
+    def energy_kwh(self) -> float: ...
+    @property
+    def energy_kwh_per_100km(self) -> float: ...
+    @property
+    def battery_energy_j(self) -> float: ...
+    @property
+    def shift_count(self) -> int: ...
+    @property
+    def fatigue_deviation_sq(self) -> float: ...
+    @property
+    def damage_difference(self) -> float: ...
+    @property
+    def objective_j(self) -> float: ...
+    @property
+    def damage_ratio(self) -> float: ...
+    @property
+    def service_life_km(self) -> float: ...
+    @property
+    def limiting_part(self) -> str: ...
+    @property
+    def runtime_s(self) -> float: ...
+    @property
+    def tables_s(self) -> float: ...
+    @property
+    def evaluations(self) -> int: ...
+    @property
+    def fallbacks(self) -> int: ...
+    def trajectory(self) -> Dict[str, _F64]:
+        """The per-step trajectory: one numpy array per step-record field."""
+    def to_dict(self) -> Dict[str, Any]:
+        """The summary with the keys of ``speed4e dp --json`` plus ``trajectory``."""
+
+class Ems:
+    """The Speed4E powertrain with its maps and gear parts."""
+
+    @staticmethod
+    def load(dir: _Path) -> "Ems":
+        """Loads a maps directory with the default settings."""
+    def stage_tables(self, cycle: Cycle) -> StageTables:
+        """The stage tables of a cycle."""
+    def dp(self, tables: StageTables, beta: float) -> EmsResult:
+        """The offline optimum for fatigue weight ``beta``."""
+    def dp_sweep(self, tables: StageTables, betas: Sequence[float]) -> List[EmsResult]:
+        """DP for every beta on one reused workspace."""
+    def mpc(
+        self,
+        tables: StageTables,
+        beta: float,
+        prediction_horizon: int = 9,
+        control_horizon: int = 1,
+        predictor: str = "exp-decay",
+        speed: str = "hold",
+    ) -> EmsResult:
+        """The receding-horizon controller (predictor ``exp-decay``, ``hold`` or ``perfect``)."""
+
+def paper_beta(p: int) -> float:
+    """``beta_p`` of the paper's eq. (20), ``p`` in 0..=19."""
+
+def paper_betas() -> List[float]:
+    """The 20 weights of eq. (20)."""
