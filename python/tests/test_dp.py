@@ -144,3 +144,29 @@ def test_categorical_state_and_policy_only_storage():
     # Stay in gear 0 for free, shift once at the last stage: 1 + 0.1 * 2.
     np.testing.assert_array_equal(res.controls[:, 0], [0.0, 0.0, 0.0, 0.0, 2.0])
     assert res.total_cost == pytest.approx(1.2)
+
+
+def test_dpm_hev_example_runs_and_keeps_its_constraints():
+    import hev  # python/examples/hev.py
+
+    v, a, g = hev.cycle()
+    assert len(v) == 661
+    n = 161  # up to the second stop
+    assert v[n - 1] == 0.0
+    problem = dp.Problem(
+        [dp.Axis.uniform("soc", 0.4, 0.7, 61)],
+        [dp.Axis.uniform("split", -1.0, 1.0, 21)],
+        final_constraint=dp.level_set([0.55], [0.56]),
+        renormalise=True,
+    )
+    res = dp.solve(hev.hev, problem, horizon=n, x0=[0.55], inputs=[v[:n], a[:n], g[:n]])
+    assert res.status == "solved"
+    assert 0.55 - 1e-9 <= res.states[-1, 0] <= 0.56 + 1e-9
+    assert res.total_cost > 0.0  # some fuel is burnt
+    assert res.total_cost == pytest.approx(res.stage_costs.sum(), rel=1e-12)
+    # Every applied step is feasible at the actual state and reproduces the model's next state.
+    for k in range(n):
+        (xn,), cost, bad = hev.hev(k, (res.states[k:k + 1, :1],), (res.controls[k:k + 1, :1],), (v[k], a[k], g[k]))
+        assert not bad.any()
+        assert xn[0, 0] == res.states[k + 1, 0]
+        assert cost[0, 0] == res.stage_costs[k]
