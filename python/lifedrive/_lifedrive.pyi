@@ -209,6 +209,7 @@ class DpResult:
     control_names: List[str]
     evaluations: int
     python_calls: int
+    python_seconds: float
     memory_bytes: int
     @property
     def states(self) -> _F64:
@@ -318,6 +319,8 @@ class Ems:
         """The stage tables of a cycle."""
     def dp(self, tables: StageTables, beta: float) -> EmsResult:
         """The offline optimum for fatigue weight ``beta``."""
+    def time_dp(self, tables: StageTables, beta: float, repeats: int) -> List[float]:
+        """Seconds of ``repeats`` Rust ``Ems::dp`` calls timed inside Rust (benchmark reference)."""
     def dp_sweep(self, tables: StageTables, betas: Sequence[float]) -> List[EmsResult]:
         """DP for every beta on one reused workspace."""
     def mpc(

@@ -274,10 +274,8 @@ struct PyModel {
     ns: usize,
     n_nodes: usize,
     n_ctrl: usize,
-    state_points: Vec<Vec<f64>>,
-    state_strides: Vec<usize>,
-    control_points: Vec<Vec<f64>>,
-    control_strides: Vec<usize>,
+    states: Vec<Lookup>,
+    controls: Vec<Lookup>,
     /// `x[i]`, shape `(n_nodes, 1)`, read-only.
     grid_x: Vec<Py<PyAny>>,
     /// `u[j]`, shape `(1, n_ctrl)`, read-only.
@@ -290,16 +288,54 @@ struct PyModel {
     failed: AtomicBool,
     forward: AtomicBool,
     python_calls: AtomicU64,
+    /// Nanoseconds spent in the Python model (and converting its arrays).
+    python_ns: AtomicU64,
 }
 
-/// Index of `x` among `points` (exact up to rounding), if it is one.
-fn node_index(points: &[f64], x: f64) -> Option<usize> {
-    let i = points.partition_point(|&p| p < x);
-    let tol = 1e-12 * (1.0 + x.abs());
-    [i.checked_sub(1), Some(i)]
-        .into_iter()
-        .flatten()
-        .find(|&j| points.get(j).is_some_and(|&p| (p - x).abs() <= tol))
+/// How to find a value's index on one axis: O(1) on a uniform axis, binary search otherwise.
+struct Lookup {
+    points: Vec<f64>,
+    /// `(lo, 1 / step)` of a uniform axis.
+    uniform: Option<(f64, f64)>,
+    stride: usize,
+}
+
+impl Lookup {
+    fn new(axis: &Axis, stride: usize) -> Self {
+        let points = axis.points().to_vec();
+        let uniform = (axis.is_uniform() && points.len() > 1).then(|| {
+            (
+                axis.lo(),
+                (points.len() - 1) as f64 / (axis.hi() - axis.lo()),
+            )
+        });
+        Self {
+            points,
+            uniform,
+            stride,
+        }
+    }
+
+    /// Index of `x` among the points (exact up to rounding), if it is one.
+    #[inline]
+    fn index(&self, x: f64) -> Option<usize> {
+        let tol = 1e-12 * (1.0 + x.abs());
+        let hit = |j: usize| self.points.get(j).is_some_and(|&p| (p - x).abs() <= tol);
+        if let Some((lo, inv_h)) = self.uniform {
+            let f = ((x - lo) * inv_h).round();
+            if f >= 0.0 {
+                let j = f as usize;
+                if hit(j) {
+                    return Some(j);
+                }
+            }
+        }
+        let i = self.points.partition_point(|&p| p < x);
+        [i.checked_sub(1), Some(i)]
+            .into_iter()
+            .flatten()
+            .find(|&j| hit(j))
+    }
 }
 
 fn strides(points: &[Vec<f64>]) -> Vec<usize> {
@@ -351,15 +387,25 @@ impl PyModel {
             let row: Vec<f64> = (0..n_ctrl).map(|c| control_values[c * nu + j]).collect();
             grid_u.push(readonly(py, row, (1, n_ctrl))?);
         }
+        let states = problem
+            .states()
+            .iter()
+            .zip(&state_strides)
+            .map(|(a, &s)| Lookup::new(a, s))
+            .collect();
+        let controls = problem
+            .controls()
+            .iter()
+            .zip(&control_strides)
+            .map(|(a, &s)| Lookup::new(a, s))
+            .collect();
         Ok(Self {
             fun,
             ns: state_points.len(),
             n_nodes,
             n_ctrl,
-            state_points,
-            state_strides,
-            control_points,
-            control_strides,
+            states,
+            controls,
             grid_x,
             grid_u,
             inputs,
@@ -369,6 +415,7 @@ impl PyModel {
             failed: AtomicBool::new(false),
             forward: AtomicBool::new(false),
             python_calls: AtomicU64::new(0),
+            python_ns: AtomicU64::new(0),
         })
     }
 
@@ -388,16 +435,16 @@ impl PyModel {
 
     fn control_index(&self, u: &[f64]) -> Option<usize> {
         let mut c = 0;
-        for ((p, s), &v) in self.control_points.iter().zip(&self.control_strides).zip(u) {
-            c += node_index(p, v)? * s;
+        for (l, &v) in self.controls.iter().zip(u) {
+            c += l.index(v)? * l.stride;
         }
         Some(c)
     }
 
     fn node(&self, x: &[f64]) -> Option<usize> {
         let mut n = 0;
-        for ((p, s), &v) in self.state_points.iter().zip(&self.state_strides).zip(x) {
-            n += node_index(p, v)? * s;
+        for (l, &v) in self.states.iter().zip(x) {
+            n += l.index(v)? * l.stride;
         }
         Some(n)
     }
@@ -412,6 +459,20 @@ impl PyModel {
         rows: usize,
     ) -> PyResult<(Vec<f64>, Vec<f64>)> {
         self.python_calls.fetch_add(1, Ordering::Relaxed);
+        let started = std::time::Instant::now();
+        let out = self.call_inner(py, stage, x, rows);
+        let ns = u64::try_from(started.elapsed().as_nanos()).unwrap_or(u64::MAX);
+        self.python_ns.fetch_add(ns, Ordering::Relaxed);
+        out
+    }
+
+    fn call_inner(
+        &self,
+        py: Python<'_>,
+        stage: usize,
+        x: Vec<Py<PyAny>>,
+        rows: usize,
+    ) -> PyResult<(Vec<f64>, Vec<f64>)> {
         let w = self.inputs.get(stage).cloned().unwrap_or_default();
         let xs = PyTuple::new(py, x)?;
         let us = PyTuple::new(py, self.grid_u.iter().map(|a| a.clone_ref(py)))?;
@@ -693,6 +754,9 @@ pub(crate) struct PyDpResult {
     /// Calls of the Python model (0 for a Rust model).
     #[pyo3(get)]
     python_calls: u64,
+    /// Seconds spent in the Python model and converting its arrays (0 for a Rust model).
+    #[pyo3(get)]
+    python_seconds: f64,
     /// Bytes the solver allocated.
     #[pyo3(get)]
     memory_bytes: u64,
@@ -711,7 +775,12 @@ fn status_parts(s: Status) -> (String, Option<usize>) {
 }
 
 impl PyDpResult {
-    fn new(t: &Trajectory, evaluations: u64, python_calls: u64, memory_bytes: u64) -> Self {
+    fn new(
+        t: &Trajectory,
+        evaluations: u64,
+        (python_calls, python_seconds): (u64, f64),
+        memory_bytes: u64,
+    ) -> Self {
         let (status, status_stage) = status_parts(t.status());
         let first = t.first_stage();
         let stages = t.stages();
@@ -738,6 +807,7 @@ impl PyDpResult {
             control_names: t.control_names().to_vec(),
             evaluations,
             python_calls,
+            python_seconds,
             memory_bytes,
         }
     }
@@ -783,6 +853,7 @@ impl PyDpResult {
         d.set_item("stage_costs", &self.stage_costs)?;
         d.set_item("evaluations", self.evaluations)?;
         d.set_item("python_calls", self.python_calls)?;
+        d.set_item("python_seconds", self.python_seconds)?;
         d.set_item("memory_bytes", self.memory_bytes)?;
         Ok(d)
     }
@@ -865,7 +936,10 @@ fn solve(
     Ok(PyDpResult::new(
         &t,
         report.evaluations,
-        pm.python_calls.load(Ordering::Relaxed),
+        (
+            pm.python_calls.load(Ordering::Relaxed),
+            pm.python_ns.load(Ordering::Relaxed) as f64 * 1e-9,
+        ),
         report.memory_bytes,
     ))
 }
@@ -927,7 +1001,7 @@ fn two_tanks_rust(
     Ok(PyDpResult::new(
         &t,
         report.evaluations,
-        0,
+        (0, 0.0),
         report.memory_bytes,
     ))
 }

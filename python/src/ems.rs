@@ -109,6 +109,29 @@ impl PyEms {
             .map_err(errors::ems)
     }
 
+    /// Wall-clock seconds of `repeats` calls of the Rust `Ems::dp` timed inside Rust (no Python
+    /// in the loop): the reference for the binding's overhead (docs/benchmarks.md).
+    fn time_dp(
+        &self,
+        py: Python<'_>,
+        tables: &PyStageTables,
+        beta: f64,
+        repeats: usize,
+    ) -> PyResult<Vec<f64>> {
+        let w = weights(beta)?;
+        py.detach(|| {
+            let mut times = Vec::with_capacity(repeats);
+            for _ in 0..repeats {
+                let started = std::time::Instant::now();
+                let r = self.inner.dp(&tables.inner, &w)?;
+                times.push(started.elapsed().as_secs_f64());
+                std::hint::black_box(r);
+            }
+            Ok(times)
+        })
+        .map_err(errors::ems)
+    }
+
     /// DP for every `beta` of `betas` on one reused solver workspace.
     fn dp_sweep(
         &self,
