@@ -242,13 +242,32 @@ impl PyProblem {
 // ---------------------------------------------------------------------------------------------
 // The vectorised Python model
 
+/// One model output on `(rows, n_controls)`, kept with its own broadcasting: a `(1, n)` cost
+/// is stored as one row (row stride 0), a `(rows, 1)` array as one column (column stride 0).
+struct Out {
+    data: Vec<f64>,
+    row_stride: usize,
+    col_stride: usize,
+}
+
+impl Out {
+    /// The value at state row `row` and control `c` (in range by construction).
+    #[inline]
+    fn at(&self, row: usize, c: usize) -> f64 {
+        self.data
+            .get(row * self.row_stride + c * self.col_stride)
+            .copied()
+            .unwrap_or(f64::NAN)
+    }
+}
+
 /// One stage's model outputs on the whole grid, row `node`, column `control`.
 struct StageTable {
     stage: usize,
-    /// `cost[node * n_ctrl + c]`, `+inf` where infeasible.
-    cost: Vec<f64>,
-    /// `next[(node * n_ctrl + c) * ns + i]`.
-    next: Vec<f64>,
+    /// The stage cost, `+inf` where infeasible.
+    cost: Out,
+    /// The next state, one output per state axis.
+    next: Vec<Out>,
     /// Whether control `c` is feasible at some node.
     control_ok: Vec<bool>,
 }
@@ -264,8 +283,8 @@ pub(crate) struct StageRef {
 struct Row {
     stage: usize,
     x: Vec<f64>,
-    cost: Vec<f64>,
-    next: Vec<f64>,
+    cost: Out,
+    next: Vec<Out>,
 }
 
 /// A vectorised Python model behind the engine's [`Model`] trait.
@@ -457,7 +476,7 @@ impl PyModel {
         stage: usize,
         x: Vec<Py<PyAny>>,
         rows: usize,
-    ) -> PyResult<(Vec<f64>, Vec<f64>)> {
+    ) -> PyResult<(Out, Vec<Out>)> {
         self.python_calls.fetch_add(1, Ordering::Relaxed);
         let started = std::time::Instant::now();
         let out = self.call_inner(py, stage, x, rows);
@@ -472,7 +491,7 @@ impl PyModel {
         stage: usize,
         x: Vec<Py<PyAny>>,
         rows: usize,
-    ) -> PyResult<(Vec<f64>, Vec<f64>)> {
+    ) -> PyResult<(Out, Vec<Out>)> {
         let w = self.inputs.get(stage).cloned().unwrap_or_default();
         let xs = PyTuple::new(py, x)?;
         let us = PyTuple::new(py, self.grid_u.iter().map(|a| a.clone_ref(py)))?;
@@ -497,17 +516,23 @@ impl PyModel {
             ));
         }
         let shape = (rows, self.n_ctrl);
-        let n = rows * self.n_ctrl;
-        let mut cost = full(py, &out.get_item(1)?, shape, "cost", stage)?;
         let infeasible = out.get_item(2)?;
-        if !infeasible.is_none() {
+        let cost = if infeasible.is_none() {
+            table(py, &out.get_item(1)?, shape, "cost", stage)?
+        } else {
+            let mut cost = full(py, &out.get_item(1)?, shape, "cost", stage)?;
             let inf = full_bool(py, &infeasible, shape, stage)?;
             for (c, &bad) in cost.iter_mut().zip(&inf) {
                 if bad {
                     *c = f64::INFINITY;
                 }
             }
-        }
+            Out {
+                data: cost,
+                row_stride: self.n_ctrl,
+                col_stride: 1,
+            }
+        };
         let xn_obj = out.get_item(0)?;
         let xn_len = xn_obj.len().map_err(|_| {
             errors::raise(
@@ -526,19 +551,16 @@ impl PyModel {
                 )),
             ));
         }
-        let mut next = vec![0.0; n * self.ns];
+        // An infeasible entry's next state is never read; NaN there is fine (DPM's way).
+        let mut next = Vec::with_capacity(self.ns);
         for i in 0..self.ns {
-            let xi = full(
+            next.push(table(
                 py,
                 &xn_obj.get_item(i)?,
                 shape,
                 &format!("x_next[{i}]"),
                 stage,
-            )?;
-            for (e, &v) in xi.iter().enumerate() {
-                // An infeasible entry's next state is never read; NaN there is fine (DPM's way).
-                next[e * self.ns + i] = if cost[e] == f64::INFINITY { 0.0 } else { v };
-            }
+            )?);
         }
         Ok((cost, next))
     }
@@ -548,9 +570,14 @@ impl PyModel {
             let x = self.grid_x.iter().map(|a| a.clone_ref(py)).collect();
             let (cost, next) = self.call(py, stage, x, self.n_nodes)?;
             let mut control_ok = vec![false; self.n_ctrl];
-            for row in cost.chunks_exact(self.n_ctrl) {
-                for (ok, &c) in control_ok.iter_mut().zip(row) {
-                    *ok |= c < f64::INFINITY;
+            let rows = if cost.row_stride == 0 {
+                1
+            } else {
+                self.n_nodes
+            };
+            for row in 0..rows {
+                for (c, ok) in control_ok.iter_mut().enumerate() {
+                    *ok |= cost.at(row, c) < f64::INFINITY;
                 }
             }
             Ok(Arc::new(StageTable {
@@ -589,11 +616,13 @@ impl PyModel {
             }
         }
         let r = row.as_ref()?;
-        let cost = *r.cost.get(c)?;
+        let cost = r.cost.at(0, c);
         if cost == f64::INFINITY {
             return None;
         }
-        x_next.copy_from_slice(r.next.get(c * self.ns..(c + 1) * self.ns)?);
+        for (xn, out) in x_next.iter_mut().zip(&r.next) {
+            *xn = out.at(0, c);
+        }
         Some(cost)
     }
 }
@@ -635,6 +664,32 @@ fn full(
         })?;
     let a: PyReadonlyArray2<'_, f64> = b.extract()?;
     Ok(a.as_array().iter().copied().collect())
+}
+
+/// `obj` as an [`Out`]: a 2-D array of shape `(1 | rows, 1 | n_controls)` is kept with its own
+/// broadcasting (no copy to the full grid); anything else is broadcast to `shape`.
+fn table(
+    py: Python<'_>,
+    obj: &Bound<'_, PyAny>,
+    shape: (usize, usize),
+    what: &str,
+    stage: usize,
+) -> PyResult<Out> {
+    if let Ok(a) = obj.extract::<PyReadonlyArray2<'_, f64>>() {
+        let dims = a.as_array().dim();
+        if (dims.0 == 1 || dims.0 == shape.0) && (dims.1 == 1 || dims.1 == shape.1) {
+            return Ok(Out {
+                data: a.as_array().iter().copied().collect(),
+                row_stride: if dims.0 == 1 { 0 } else { dims.1 },
+                col_stride: usize::from(dims.1 != 1),
+            });
+        }
+    }
+    Ok(Out {
+        data: full(py, obj, shape, what, stage)?,
+        row_stride: shape.1,
+        col_stride: 1,
+    })
 }
 
 /// `obj` broadcast to `shape` as booleans.
@@ -703,12 +758,13 @@ impl Model for PyModel {
     ) -> Option<f64> {
         let c = data.control;
         if let (Some(t), Some(n)) = (&data.table, self.node(x)) {
-            let e = n * self.n_ctrl + c;
-            let cost = *t.cost.get(e)?;
+            let cost = t.cost.at(n, c);
             if cost == f64::INFINITY {
                 return None;
             }
-            x_next.copy_from_slice(t.next.get(e * self.ns..(e + 1) * self.ns)?);
+            for (xn, out) in x_next.iter_mut().zip(&t.next) {
+                *xn = out.at(n, c);
+            }
             return Some(cost);
         }
         self.off_grid(stage, x, c, x_next)
