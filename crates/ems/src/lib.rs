@@ -13,6 +13,7 @@
 )]
 
 mod calibration;
+mod controller;
 mod ems;
 mod error;
 mod model;
@@ -26,6 +27,7 @@ pub use calibration::{
     Brackets, CalibrationReport, CalibrationStep, CalibrationTargets, Knobs, calibrate, dp_on,
     knobs_of, with_knobs,
 };
+pub use controller::{Command, Speed4eController};
 pub use ems::{DpSweep, Ems, Strategy};
 pub use error::{EmsError, Shortfall};
 pub use result::{

@@ -3,13 +3,12 @@
 
 use std::time::Instant;
 
-use lifedrive_dp::Storage;
-use lifedrive_mpc::{DecayTable, Mpc, MpcSettings, Predictor, RunStatus};
+use lifedrive_mpc::{DecayTable, Predictor};
 use lifedrive_powertrain::{Vehicle, WheelRequest};
 
 use crate::EmsError;
+use crate::controller::Speed4eController;
 use crate::ems::Ems;
-use crate::model::{Stepwise, stepwise_problem};
 use crate::result::{EmsResult, SolveTimes, StrategyKind};
 use crate::settings::{MpcOptions, Prediction, SpeedPrediction, Weights};
 use crate::tables::{Stage, StageBuilder, StageTables};
@@ -20,7 +19,7 @@ use crate::tables::{Stage, StageBuilder, StageTables};
 /// true one. The predicted stages get their own tables, built with the same builder as the
 /// offline tables (one per-speed slice each; with the speed held, a request equal to the
 /// previous stage's reuses its table).
-struct StagePredictor<'a> {
+pub(crate) struct StagePredictor<'a> {
     builder: StageBuilder<'a>,
     vehicle: &'a Vehicle,
     mode: Mode,
@@ -48,7 +47,36 @@ struct Current {
     torque_nm: f64,
 }
 
-impl StagePredictor<'_> {
+impl<'a> StagePredictor<'a> {
+    /// The predictor of `prediction`, building its tables with `builder`.
+    pub(crate) fn new(
+        builder: StageBuilder<'a>,
+        vehicle: &'a Vehicle,
+        prediction: &Prediction,
+    ) -> Self {
+        let (mode, table, speed) = match prediction {
+            Prediction::ExpDecay { table, speed } => (Mode::ExpDecay, table.clone(), *speed),
+            Prediction::PerfectPreview => (
+                Mode::PerfectPreview,
+                DecayTable::paper(),
+                SpeedPrediction::Hold,
+            ),
+            Prediction::HoldLast => (Mode::HoldLast, DecayTable::paper(), SpeedPrediction::Hold),
+        };
+        Self {
+            builder,
+            vehicle,
+            mode,
+            table,
+            speed,
+        }
+    }
+
+    /// Operating points evaluated for the predicted stages so far.
+    pub(crate) fn operating_points(&self) -> u64 {
+        self.builder.operating_points
+    }
+
     /// The requests of an exp-decay horizon, written into `out[1..]`.
     fn decay(&mut self, out: &mut [Stage]) {
         let Some((first, rest)) = out.split_first_mut() else {
@@ -149,65 +177,32 @@ impl Predictor<Stage> for StagePredictor<'_> {
     }
 }
 
-/// Runs the receding-horizon strategy.
+/// Runs the receding-horizon strategy: the recorded cycle replayed through a
+/// [`Speed4eController`], step by step (an oracle predictor reads the true stages ahead).
 pub(crate) fn run(
     ems: &Ems,
     tables: &StageTables,
     weights: &Weights,
     options: &MpcOptions,
 ) -> Result<EmsResult, EmsError> {
-    weights.validate()?;
-    options.validate()?;
     let started = Instant::now();
-    let layout = tables.layout();
-    let problem = stepwise_problem(layout, Storage::Full)?;
-    let settings = MpcSettings {
-        step_s: tables.step_s(),
-        ..MpcSettings::new(options.prediction_horizon, options.control_horizon)
-    };
-    let mut mpc = Mpc::new(problem, settings)?;
-    let model = Stepwise {
-        beta: weights.beta,
-        shift: weights.shift,
-        layout,
-    };
-    let (mode, table, speed) = match &options.prediction {
-        Prediction::ExpDecay { table, speed } => (Mode::ExpDecay, table.clone(), *speed),
-        Prediction::PerfectPreview => (
-            Mode::PerfectPreview,
-            DecayTable::paper(),
-            SpeedPrediction::Hold,
-        ),
-        Prediction::HoldLast => (Mode::HoldLast, DecayTable::paper(), SpeedPrediction::Hold),
-    };
-    let mut predictor = StagePredictor {
-        builder: ems.builder()?,
-        vehicle: ems.powertrain().vehicle(),
-        mode,
-        table,
-        speed,
-    };
-    let run = mpc
-        .run(&model, tables.stages(), &[0.0], &mut predictor)
-        .execute()?;
-    let stopped = |step: usize, reason: &str| EmsError::MpcStopped {
-        step,
-        reason: reason.to_owned(),
-    };
-    match run.status() {
-        RunStatus::Completed => {}
-        RunStatus::NoFeasibleControl { step } => {
-            return Err(stopped(step, "no feasible control"));
+    let mut controller = Speed4eController::new(ems, weights, options, tables.step_s())?;
+    let stages = tables.stages();
+    controller.start(Some(stages.len()))?;
+    let mut controls = Vec::with_capacity(stages.len());
+    let mut solve_times = Vec::with_capacity(stages.len());
+    let (mut evaluations, mut fallbacks) = (0, 0);
+    for (j, stage) in stages.iter().enumerate() {
+        let command = controller.decide(stage, stages.get(j..).unwrap_or_default())?;
+        controls.push(command.control);
+        evaluations += command.evaluations;
+        if command.fallback().is_some() {
+            fallbacks += 1;
         }
-        RunStatus::StateOutsideGrid { step } => {
-            return Err(stopped(step, "state outside the grid"));
+        if command.horizon > 0 {
+            solve_times.push(command.solve_s);
         }
-        RunStatus::Cancelled { step } => return Err(stopped(step, "cancelled")),
-        _ => return Err(stopped(run.steps(), "unknown status")),
     }
-    let controls: Vec<usize> = (0..run.steps())
-        .map(|j| run.control(j).first().map_or(0, |&u| u as usize))
-        .collect();
     let runtime_s = started.elapsed().as_secs_f64();
     let mut result = ems.evaluate(
         tables,
@@ -215,16 +210,9 @@ pub(crate) fn run(
         weights,
         StrategyKind::Mpc,
         runtime_s,
-        run.evaluations() + predictor.builder.operating_points,
+        evaluations + controller.predicted_operating_points(),
     )?;
-    result.fallbacks = run.fallbacks();
-    let timing = run.timing();
-    result.solve_times = Some(SolveTimes {
-        solves: timing.solves,
-        mean_s: timing.mean_s,
-        median_s: timing.median_s,
-        p99_s: timing.p99_s,
-        max_s: timing.max_s,
-    });
+    result.fallbacks = fallbacks;
+    result.solve_times = Some(SolveTimes::of(&mut solve_times));
     Ok(result)
 }

@@ -267,3 +267,35 @@ pub struct SolveTimes {
     /// Slowest solve, s.
     pub max_s: f64,
 }
+
+impl SolveTimes {
+    /// The statistics of `times_s` (sorted in place): nearest-rank 99th percentile, median the
+    /// mean of the two middle values for an even count; all zero for no solve.
+    pub(crate) fn of(times_s: &mut [f64]) -> Self {
+        times_s.sort_unstable_by(f64::total_cmp);
+        let n = times_s.len();
+        let (Some(&first), Some(&max_s)) = (times_s.first(), times_s.last()) else {
+            return Self {
+                solves: 0,
+                mean_s: 0.0,
+                median_s: 0.0,
+                p99_s: 0.0,
+                max_s: 0.0,
+            };
+        };
+        let at = |k: usize| times_s.get(k).copied().unwrap_or(first);
+        let median_s = if n % 2 == 1 {
+            at(n / 2)
+        } else {
+            0.5 * (at(n / 2 - 1) + at(n / 2))
+        };
+        let rank = (99 * n).div_ceil(100).max(1);
+        Self {
+            solves: n,
+            mean_s: times_s.iter().sum::<f64>() / n as f64,
+            median_s,
+            p99_s: at(rank - 1),
+            max_s,
+        }
+    }
+}
