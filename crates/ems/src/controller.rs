@@ -139,7 +139,7 @@ impl<'e> Speed4eController<'e> {
                 shift: weights.shift,
                 layout,
             },
-            predictor: StagePredictor::new(ems.builder()?, vehicle, &options.prediction),
+            predictor: StagePredictor::new(ems.builder()?, vehicle, &options.prediction)?,
             builder,
             measured: Stage::default(),
             prepared: Prepared::default(),

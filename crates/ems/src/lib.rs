@@ -22,6 +22,7 @@ mod result;
 mod sensitivity;
 mod settings;
 mod tables;
+mod trips;
 
 pub use calibration::{
     Brackets, CalibrationReport, CalibrationStep, CalibrationTargets, Knobs, calibrate, dp_on,
@@ -46,6 +47,7 @@ pub use settings::{
 /// The fatigue crate's conventions and failure modes, as the settings and results name them.
 pub use lifedrive_fatigue::{FailureMode, MinerRule, StaticConvention};
 pub use tables::{ControlLayout, Entry, Stage, StageTables};
+pub use trips::{TrainedSpeed, TripSet, fit_speed_predictor, step_speeds, trip_speeds, trip_split};
 
 /// The time-constant table of eq. (19), from `lifedrive-mpc` (used by [`Prediction::ExpDecay`]).
 pub use lifedrive_mpc::DecayTable;

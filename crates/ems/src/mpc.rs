@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use lifedrive_mpc::{DecayTable, Predictor};
+use lifedrive_mpc::{DecayTable, Forecaster, Predictor};
 use lifedrive_powertrain::{Vehicle, WheelRequest};
 
 use crate::EmsError;
@@ -25,6 +25,11 @@ pub(crate) struct StagePredictor<'a> {
     mode: Mode,
     table: DecayTable,
     speed: SpeedPrediction,
+    /// The speed forecaster of [`Prediction::Speed`].
+    forecaster: Option<Box<dyn Forecaster + Send>>,
+    /// Recent measured speeds and the forecast (reused).
+    recent: Vec<f64>,
+    values: Vec<f64>,
 }
 
 /// The predictor's kind (the decay table and speed mode are fields, so nothing is cloned per
@@ -34,6 +39,8 @@ enum Mode {
     ExpDecay,
     PerfectPreview,
     HoldLast,
+    /// A speed forecast, the requests derived through the road load.
+    Speed,
 }
 
 /// What the predicted stages take from the current one.
@@ -53,7 +60,8 @@ impl<'a> StagePredictor<'a> {
         builder: StageBuilder<'a>,
         vehicle: &'a Vehicle,
         prediction: &Prediction,
-    ) -> Self {
+    ) -> Result<Self, EmsError> {
+        let mut forecaster = None;
         let (mode, table, speed) = match prediction {
             Prediction::ExpDecay { table, speed } => (Mode::ExpDecay, table.clone(), *speed),
             Prediction::PerfectPreview => (
@@ -62,14 +70,27 @@ impl<'a> StagePredictor<'a> {
                 SpeedPrediction::Hold,
             ),
             Prediction::HoldLast => (Mode::HoldLast, DecayTable::paper(), SpeedPrediction::Hold),
+            Prediction::Speed(spec) => {
+                let f = spec.build()?;
+                let mode = if f.is_oracle() {
+                    Mode::PerfectPreview
+                } else {
+                    Mode::Speed
+                };
+                forecaster = Some(f);
+                (mode, DecayTable::paper(), SpeedPrediction::Hold)
+            }
         };
-        Self {
+        Ok(Self {
             builder,
             vehicle,
             mode,
             table,
             speed,
-        }
+            forecaster,
+            recent: Vec::new(),
+            values: Vec::new(),
+        })
     }
 
     /// Operating points evaluated for the predicted stages so far.
@@ -121,20 +142,94 @@ impl<'a> StagePredictor<'a> {
                 power_w: torque_nm * w,
                 force_n: torque_nm / r,
             };
-            if request == previous.request {
-                stage.clone_from(previous);
-            } else {
-                stage.speed_m_s = speed_m_s;
-                stage.grade = current.grade;
-                // A bad predicted speed cannot happen (finite, >= 0); a stage that is not
-                // feasible keeps all entries infeasible and the horizon falls back.
-                if self.builder.fill(&request, dt, stage).is_err() {
-                    stage
-                        .entries
-                        .iter_mut()
-                        .for_each(|e| *e = crate::tables::Entry::INFEASIBLE);
-                }
+            fill_predicted(
+                &mut self.builder,
+                Ok(request),
+                (speed_m_s, current.grade),
+                previous,
+                stage,
+            );
+            stage.step = current.step + ahead;
+            stage.time_s = current.time_s + ahead as f64 * dt;
+            previous = stage;
+        }
+    }
+}
+
+/// Fills a predicted stage for `request` at `(speed, grade)`, reusing the previous stage's
+/// table for an equal request. A request that cannot be made (a non-finite forecast) or a stage
+/// that is not feasible keeps all entries infeasible, and the horizon falls back.
+fn fill_predicted(
+    builder: &mut StageBuilder<'_>,
+    request: Result<WheelRequest, lifedrive_powertrain::Error>,
+    (speed_m_s, grade): (f64, f64),
+    previous: &Stage,
+    stage: &mut Stage,
+) {
+    let dt = previous.dt_s;
+    match request {
+        Ok(request) if request == previous.request => stage.clone_from(previous),
+        Ok(request) => {
+            stage.speed_m_s = speed_m_s;
+            stage.grade = grade;
+            if builder.fill(&request, dt, stage).is_err() {
+                infeasible(stage);
             }
+        }
+        Err(_) => {
+            stage.clone_from(previous);
+            stage.speed_m_s = speed_m_s;
+            // Never equal to a request, so no later stage reuses this table.
+            stage.request.speed_rad_s = f64::NAN;
+            infeasible(stage);
+        }
+    }
+}
+
+/// Marks every control of `stage` infeasible.
+fn infeasible(stage: &mut Stage) {
+    stage
+        .entries
+        .iter_mut()
+        .for_each(|e| *e = crate::tables::Entry::INFEASIBLE);
+}
+
+impl StagePredictor<'_> {
+    /// The stages of a speed forecast, written into `out[1..]` (`out[0]` the current stage).
+    fn speed(&mut self, known: &[Stage], out: &mut [Stage]) {
+        let Self {
+            builder,
+            vehicle,
+            forecaster,
+            recent,
+            values,
+            ..
+        } = self;
+        let (Some(current), Some(forecaster)) = (known.last(), forecaster.as_mut()) else {
+            return;
+        };
+        let Some((first, rest)) = out.split_first_mut() else {
+            return;
+        };
+        first.clone_from(current);
+        recent.clear();
+        recent.extend(known.iter().map(|s| s.speed_m_s));
+        // One value past the horizon, for the last stage's centred difference.
+        values.clear();
+        values.resize(rest.len() + 2, 0.0);
+        forecaster.forecast(recent, values);
+        let dt = current.dt_s;
+        let mut previous: &Stage = first;
+        for (i, stage) in rest.iter_mut().enumerate() {
+            let ahead = i + 1;
+            let at = |k: usize| values.get(k).copied().unwrap_or(f64::NAN);
+            let v = at(ahead).max(0.0);
+            let mut a = (at(ahead + 1) - at(ahead - 1)) / (2.0 * dt);
+            if v == 0.0 {
+                a = a.max(0.0);
+            }
+            let request = vehicle.wheel_request(v, a, current.grade);
+            fill_predicted(builder, request, (v, current.grade), previous, stage);
             stage.step = current.step + ahead;
             stage.time_s = current.time_s + ahead as f64 * dt;
             previous = stage;
@@ -169,11 +264,22 @@ impl Predictor<Stage> for StagePredictor<'_> {
                 }
                 self.decay(out);
             }
+            Mode::Speed => self.speed(known, out),
         }
     }
 
     fn is_oracle(&self) -> bool {
         self.mode == Mode::PerfectPreview
+    }
+
+    fn history(&self) -> usize {
+        self.forecaster.as_ref().map_or(1, |f| f.history().max(1))
+    }
+
+    fn reset(&mut self) {
+        if let Some(f) = self.forecaster.as_mut() {
+            f.reset();
+        }
     }
 }
 

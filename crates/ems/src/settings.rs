@@ -471,6 +471,15 @@ pub enum Prediction {
     PerfectPreview,
     /// The current request held over the horizon.
     HoldLast,
+    /// A forecast of the vehicle speed (constant or decaying acceleration, a fitted Markov chain
+    /// or ARX model, ...: any [`lifedrive_mpc::PredictorSpec`]) over the measured mean speeds of
+    /// the steps, from which each predicted stage's wheel request follows through the vehicle's
+    /// road load (eqs. 1-2) at the current grade, with the acceleration
+    /// `(v_{i+1} - v_{i-1}) / (2 dt)` of the predicted speeds (centred difference of the steps'
+    /// mean speeds; `v_{-1}` is the last measured step before the current one). Fit the trained
+    /// ones on trips that are not evaluated ([`crate::fit_speed_predictor`] on the training
+    /// trips of [`crate::trip_speeds`]).
+    Speed(lifedrive_mpc::PredictorSpec),
 }
 
 impl Default for Prediction {
@@ -541,8 +550,12 @@ impl MpcOptions {
     pub fn validate(&self) -> Result<(), EmsError> {
         let mpc = lifedrive_mpc::MpcSettings::new(self.prediction_horizon, self.control_horizon);
         mpc.validate()?;
-        if let Prediction::ExpDecay { table, .. } = &self.prediction {
-            table.validate()?;
+        match &self.prediction {
+            Prediction::ExpDecay { table, .. } => table.validate()?,
+            Prediction::Speed(spec) => {
+                spec.build()?;
+            }
+            _ => {}
         }
         Ok(())
     }

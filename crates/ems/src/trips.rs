@@ -1,0 +1,117 @@
+//! Recorded trips for the speed predictors: the written-down split into training and test trips,
+//! and the predictors fitted on the training trips only.
+
+use std::path::{Path, PathBuf};
+
+use lifedrive_mpc::{Arx, ArxSignal, Bounds, Classes, MarkovChain, MarkovPath, PredictorSpec};
+use lifedrive_powertrain::DriveCycle;
+
+use crate::EmsError;
+
+/// Which set a recorded trip belongs to (`SPLIT.tsv`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TripSet {
+    /// Predictors are fitted on it.
+    Train,
+    /// Predictors are judged on it, never fitted.
+    Test,
+}
+
+/// The trips of `dir/SPLIT.tsv` (a header `file  vehicle  set`, then one tab-separated line per
+/// trip with the set `train` or `test`): each file's path in `dir` and its set.
+///
+/// # Errors
+/// [`EmsError::SettingsFile`] naming the file for an I/O error (line 0), and naming the line and
+/// column of a malformed line (missing column, unknown set).
+pub fn trip_split(dir: impl AsRef<Path>) -> Result<Vec<(PathBuf, TripSet)>, EmsError> {
+    let dir = dir.as_ref();
+    let path = dir.join("SPLIT.tsv");
+    let bad = |line: usize, column: usize, message: String| EmsError::SettingsFile {
+        path: path.clone(),
+        line,
+        column,
+        message,
+    };
+    let text = std::fs::read_to_string(&path).map_err(|e| bad(0, 0, e.to_string()))?;
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate().skip(1) {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let fields: Vec<&str> = line.split('\t').collect();
+        let (Some(file), Some(set)) = (fields.first(), fields.get(2)) else {
+            return Err(bad(
+                i + 1,
+                1,
+                "expected `file<TAB>vehicle<TAB>set`".to_owned(),
+            ));
+        };
+        let set = match set.trim() {
+            "train" => TripSet::Train,
+            "test" => TripSet::Test,
+            other => {
+                let column = fields.iter().take(2).map(|f| f.len() + 1).sum::<usize>() + 1;
+                return Err(bad(
+                    i + 1,
+                    column,
+                    format!("`set` = `{other}`: expected `train` or `test`"),
+                ));
+            }
+        };
+        out.push((dir.join(file.trim()), set));
+    }
+    Ok(out)
+}
+
+/// The mean speed of every step of `cycle`, m/s: the signal the speed predictors of
+/// [`crate::Prediction::Speed`] forecast.
+pub fn step_speeds(cycle: &DriveCycle) -> Vec<f64> {
+    cycle.steps().map(|s| s.speed_m_s).collect()
+}
+
+/// The step speeds of the trips of one set of `dir/SPLIT.tsv`.
+///
+/// # Errors
+/// As [`trip_split`], and [`EmsError::Powertrain`] for a trip that does not load.
+pub fn trip_speeds(dir: impl AsRef<Path>, set: TripSet) -> Result<Vec<Vec<f64>>, EmsError> {
+    trip_split(dir)?
+        .into_iter()
+        .filter(|(_, s)| *s == set)
+        .map(|(path, _)| Ok(step_speeds(&DriveCycle::from_csv_file(path)?)))
+        .collect()
+}
+
+/// The trained speed predictors.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TrainedSpeed {
+    /// A Markov chain over (speed, acceleration) classes: 0..40 m/s in 2 m/s bins, -4..4 m/s^2
+    /// in 0.5 m/s^2 bins, the expected path.
+    Markov,
+    /// An AR(3) model of the speed increments with intercept.
+    Arx,
+}
+
+/// `kind` fitted on `series` (step speeds, e.g. [`trip_speeds`] of the training trips), kept at
+/// or above 0 m/s.
+///
+/// # Errors
+/// [`EmsError::Mpc`] from the fit (too little or degenerate data).
+pub fn fit_speed_predictor(
+    kind: TrainedSpeed,
+    series: &[Vec<f64>],
+) -> Result<PredictorSpec, EmsError> {
+    let series: Vec<&[f64]> = series.iter().map(Vec::as_slice).collect();
+    let bounds = Bounds::new(0.0, f64::INFINITY);
+    Ok(match kind {
+        TrainedSpeed::Markov => PredictorSpec::Markov(MarkovChain::fit(
+            Classes::new(0.0, 40.0, 20),
+            Classes::new(-4.0, 4.0, 16),
+            MarkovPath::Expected,
+            bounds,
+            &series,
+        )?),
+        TrainedSpeed::Arx => {
+            PredictorSpec::Arx(Arx::fit(ArxSignal::Increment, 3, bounds, &series)?)
+        }
+    })
+}
