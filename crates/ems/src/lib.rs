@@ -47,7 +47,13 @@ pub use settings::{
 /// The fatigue crate's conventions and failure modes, as the settings and results name them.
 pub use lifedrive_fatigue::{FailureMode, MinerRule, StaticConvention};
 pub use tables::{ControlLayout, Entry, Stage, StageTables};
-pub use trips::{TrainedSpeed, TripSet, fit_speed_predictor, step_speeds, trip_speeds, trip_split};
+pub use trips::{
+    TrainedSpeed, TripSet, fit_speed_predictor, speed_forecast_rmse, step_speeds, trip_speeds,
+    trip_split,
+};
 
 /// The time-constant table of eq. (19), from `lifedrive-mpc` (used by [`Prediction::ExpDecay`]).
 pub use lifedrive_mpc::DecayTable;
+
+/// The speed forecasters of [`Prediction::Speed`] and their range, from `lifedrive-mpc`.
+pub use lifedrive_mpc::{Bounds, PredictorSpec};

@@ -115,3 +115,39 @@ pub fn fit_speed_predictor(
         }
     })
 }
+
+/// The root-mean-square error of the speed forecast of `prediction` on `cycle`'s step speeds,
+/// m/s, for `1..=max_ahead` steps ahead (entry `i` is `i + 1` steps ahead; horizons longer than
+/// the cycle are left out), replayed as the controller calls it. The request predictors that hold
+/// the speed (exp-decay with [`crate::SpeedPrediction::Hold`], hold-last) are judged as a held
+/// speed, the perfect preview is exact; `None` for exp-decay with
+/// [`crate::SpeedPrediction::Dynamics`], whose speed follows from the predicted torque.
+///
+/// # Errors
+/// [`EmsError::Mpc`] for a predictor that does not build or `max_ahead = 0`.
+pub fn speed_forecast_rmse(
+    prediction: &crate::Prediction,
+    cycle: &DriveCycle,
+    max_ahead: usize,
+) -> Result<Option<Vec<f64>>, EmsError> {
+    use crate::{Prediction, SpeedPrediction};
+    let spec = match prediction {
+        Prediction::Speed(spec) => spec.clone(),
+        Prediction::ExpDecay {
+            speed: SpeedPrediction::Dynamics,
+            ..
+        } => return Ok(None),
+        Prediction::PerfectPreview => PredictorSpec::PerfectPreview,
+        _ => PredictorSpec::Hold,
+    };
+    let speeds = step_speeds(cycle);
+    let mut predictor = spec.on(lifedrive_mpc::Scalar)?;
+    let speed = |v: &f64| *v;
+    let error =
+        lifedrive_mpc::forecast_error(&mut predictor, &speeds, max_ahead, &[("speed", &speed)])?;
+    Ok(Some(
+        (1..=max_ahead)
+            .map_while(|ahead| error.rmse(0, ahead))
+            .collect(),
+    ))
+}

@@ -107,3 +107,19 @@ fn a_speed_prediction_reads_from_ron() {
     ));
     options.validate().unwrap();
 }
+
+#[test]
+fn the_speed_forecast_error_is_zero_for_the_preview_and_grows_ahead_for_hold() {
+    let cycle = short_cycle();
+    let preview =
+        lifedrive_ems::speed_forecast_rmse(&Prediction::PerfectPreview, &cycle, 5).unwrap();
+    assert_eq!(preview, Some(vec![0.0; 5]));
+    let hold = lifedrive_ems::speed_forecast_rmse(&Prediction::HoldLast, &cycle, 5)
+        .unwrap()
+        .unwrap();
+    assert_eq!(hold.len(), 5);
+    assert!(
+        hold[0] > 0.0 && hold.windows(2).all(|w| w[0] < w[1]),
+        "{hold:?}"
+    );
+}

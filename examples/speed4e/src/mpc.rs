@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
-use lifedrive_ems::{MpcOptions, Weights};
+use lifedrive_ems::{MpcOptions, Weights, speed_forecast_rmse};
 
 use crate::dp::print_summary;
 use crate::study::{BetaArgs, MpcSummary, PredictorArg, ProblemArgs, print_json, write_trajectory};
@@ -35,7 +35,7 @@ pub(crate) struct Args {
 pub(crate) fn run(args: &Args) -> Result<()> {
     let beta = args.beta.beta()?;
     let options = MpcOptions::new(args.horizon, args.control_horizon)
-        .with_prediction(args.predictor.prediction());
+        .with_prediction(args.predictor.prediction()?);
     options.validate()?;
     let loaded = args.problem.load()?;
     let r = loaded
@@ -44,7 +44,13 @@ pub(crate) fn run(args: &Args) -> Result<()> {
     if let Some(path) = &args.trajectory {
         write_trajectory(path, &r)?;
     }
-    let summary = MpcSummary::of(&r, &options, args.predictor, loaded.cycle.duration_s());
+    let mut summary = MpcSummary::of(&r, &options, args.predictor, loaded.cycle.duration_s());
+    // The horizon's predicted stages are 1..m_p - 1 steps ahead.
+    summary.speed_rmse_m_s = speed_forecast_rmse(
+        &options.prediction,
+        &loaded.cycle,
+        args.horizon.saturating_sub(1).max(1),
+    )?;
     if args.json {
         print_json(&summary)
     } else {
@@ -63,6 +69,17 @@ pub(crate) fn run(args: &Args) -> Result<()> {
             summary.solve_time_ms.p99,
             summary.solve_time_ms.max
         );
+        if let Some(rmse) = &summary.speed_rmse_m_s {
+            let cells: Vec<String> = rmse
+                .iter()
+                .enumerate()
+                .map(|(i, e)| format!("{}: {e:.3}", i + 1))
+                .collect();
+            out!(
+                "speed forecast     RMSE per step ahead, m/s: {}",
+                cells.join(", ")
+            );
+        }
         Ok(())
     }
 }

@@ -100,7 +100,7 @@ impl Study {
 }
 
 fn mpc5(loaded: &Loaded, beta: f64) -> Result<(EmsResult, MpcSummary)> {
-    let options = MpcOptions::new(5, 1).with_prediction(PredictorArg::ExpDecay.prediction());
+    let options = MpcOptions::new(5, 1).with_prediction(PredictorArg::ExpDecay.prediction()?);
     let r = loaded
         .ems
         .mpc(&loaded.tables, &Weights::beta(beta), &options)?;

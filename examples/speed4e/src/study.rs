@@ -7,9 +7,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lifedrive_ems::{
-    BetaScaling, Conventions, DecayTable, Ems, EmsResult, EmsSettings, FailureMode,
-    FlankAccounting, MinerRule, MpcOptions, PartResult, Prediction, SpeedPrediction, StageTables,
-    StaticConvention, StaticLimits, paper_beta,
+    BetaScaling, Bounds, Conventions, DecayTable, Ems, EmsResult, EmsSettings, FailureMode,
+    FlankAccounting, MinerRule, MpcOptions, PartResult, Prediction, PredictorSpec, SpeedPrediction,
+    StageTables, StaticConvention, StaticLimits, TrainedSpeed, TripSet, fit_speed_predictor,
+    paper_beta, trip_speeds,
 };
 use lifedrive_powertrain::{DriveCycle, LoadOptions, Speed4e, Vehicle};
 use serde::Serialize;
@@ -236,19 +237,47 @@ pub(crate) enum PredictorArg {
     Hold,
     /// The true future requests (an oracle).
     Perfect,
+    /// The speed's current acceleration continues (requests through the road load).
+    ConstantAcceleration,
+    /// The speed's current acceleration decays with a 3-s time constant.
+    DecayingAcceleration,
+    /// A Markov chain over (speed, acceleration) classes, fitted on the train trips of
+    /// `cycles/real/SPLIT.tsv`.
+    Markov,
+    /// An AR(3) model of the speed increments, fitted on the train trips of
+    /// `cycles/real/SPLIT.tsv`.
+    Arx,
 }
 
 impl PredictorArg {
-    /// The library's predictor.
-    pub(crate) fn prediction(self) -> Prediction {
-        match self {
+    /// The library's predictor (the trained ones fitted on the train trips of
+    /// `cycles/real/SPLIT.tsv`, never the test trips).
+    pub(crate) fn prediction(self) -> Result<Prediction> {
+        let bounds = Bounds::new(0.0, f64::INFINITY);
+        let trained = |kind| -> Result<Prediction> {
+            let dir = resolve(Path::new("cycles/real"));
+            let train = trip_speeds(&dir, TripSet::Train)
+                .with_context(|| format!("the train trips of {}", dir.display()))?;
+            Ok(Prediction::Speed(fit_speed_predictor(kind, &train)?))
+        };
+        Ok(match self {
             Self::ExpDecay => Prediction::ExpDecay {
                 table: DecayTable::paper(),
                 speed: SpeedPrediction::Hold,
             },
             Self::Hold => Prediction::HoldLast,
             Self::Perfect => Prediction::PerfectPreview,
-        }
+            Self::ConstantAcceleration => {
+                Prediction::Speed(PredictorSpec::ConstantAcceleration { bounds })
+            }
+            Self::DecayingAcceleration => Prediction::Speed(PredictorSpec::DecayingAcceleration {
+                time_constant_s: 3.0,
+                step_s: 1.0,
+                bounds,
+            }),
+            Self::Markov => trained(TrainedSpeed::Markov)?,
+            Self::Arx => trained(TrainedSpeed::Arx)?,
+        })
     }
 
     /// The name on the command line.
@@ -257,6 +286,10 @@ impl PredictorArg {
             Self::ExpDecay => "exp-decay",
             Self::Hold => "hold",
             Self::Perfect => "perfect",
+            Self::ConstantAcceleration => "constant-acceleration",
+            Self::DecayingAcceleration => "decaying-acceleration",
+            Self::Markov => "markov",
+            Self::Arx => "arx",
         }
     }
 }
@@ -379,6 +412,10 @@ pub(crate) struct MpcSummary {
     pub(crate) solve_time_ms: SolveTimes,
     /// Steps that fell back to a one-step solve.
     pub(crate) fallbacks: usize,
+    /// RMSE of the predicted speed on this cycle per step ahead (1, 2, ...), m/s, where the
+    /// command computed it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub(crate) speed_rmse_m_s: Option<Vec<f64>>,
 }
 
 impl MpcSummary {
@@ -400,6 +437,7 @@ impl MpcSummary {
             horizon: options.prediction_horizon,
             control_horizon: options.control_horizon,
             predictor,
+            speed_rmse_m_s: None,
             real_time_factor: if duration_s > 0.0 {
                 r.runtime_s / duration_s
             } else {

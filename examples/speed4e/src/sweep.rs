@@ -122,7 +122,8 @@ pub(crate) fn horizon_sweep(
     );
     let mut out = Vec::with_capacity(horizons.len());
     for &m_p in horizons {
-        let options = MpcOptions::new(m_p, control_horizon).with_prediction(predictor.prediction());
+        let options =
+            MpcOptions::new(m_p, control_horizon).with_prediction(predictor.prediction()?);
         options.validate()?;
         let r = loaded
             .ems
