@@ -237,7 +237,7 @@ impl Ems {
     /// # Errors
     /// [`EmsError::Setting`] for bad weights, [`EmsError::Dp`] from the engine.
     pub fn dp(&self, tables: &StageTables, weights: &Weights) -> Result<EmsResult, EmsError> {
-        let mut sweep = DpSweep::new(tables)?;
+        let mut sweep = DpSweep::with_threads(tables, self.settings.threads)?;
         sweep.solve(self, weights)
     }
 
@@ -252,7 +252,7 @@ impl Ems {
         betas: &[f64],
         weights: &Weights,
     ) -> Result<Vec<EmsResult>, EmsError> {
-        let mut sweep = DpSweep::new(tables)?;
+        let mut sweep = DpSweep::with_threads(tables, self.settings.threads)?;
         let mut solved = Vec::with_capacity(betas.len());
         for &beta in betas {
             let w = Weights { beta, ..*weights };
@@ -313,7 +313,7 @@ impl Ems {
             ],
             vec![control_axis(layout)?],
         )?
-        .with_settings(dp_settings(Storage::Full))?;
+        .with_settings(dp_settings(Storage::Full, self.settings.threads))?;
         let model = Accumulated {
             shift: weights.shift,
             layout,
@@ -843,6 +843,12 @@ impl Accumulator {
             evaluations: run.evaluations,
             fallbacks: 0,
             solve_times: None,
+            threads: match run.strategy {
+                StrategyKind::Dp | StrategyKind::DpAccumulated | StrategyKind::Mpc => {
+                    ems.settings.resolved_threads()
+                }
+                _ => 1,
+            },
         }
     }
 }
@@ -851,6 +857,7 @@ impl Accumulator {
 pub struct DpSweep<'t> {
     tables: &'t StageTables,
     solver: Solver<Stepwise>,
+    threads: usize,
 }
 
 impl std::fmt::Debug for DpSweep<'_> {
@@ -862,16 +869,37 @@ impl std::fmt::Debug for DpSweep<'_> {
 }
 
 impl<'t> DpSweep<'t> {
-    /// A workspace for `tables`.
+    /// A workspace for `tables` on the ambient thread pool (as [`EmsSettings::threads`] `None`).
     ///
     /// # Errors
     /// [`EmsError::Dp`] if the engine refuses the problem.
     pub fn new(tables: &'t StageTables) -> Result<Self, EmsError> {
-        let problem = stepwise_problem(tables.layout, Storage::PolicyOnly)?;
+        Self::with_threads(tables, None)
+    }
+
+    /// A workspace for `tables` whose solves run on `threads` threads (`None`: the ambient
+    /// pool; see [`EmsSettings::threads`]).
+    ///
+    /// # Errors
+    /// [`EmsError::Setting`] for `Some(0)`, [`EmsError::Dp`] if the engine refuses the problem
+    /// or cannot build the pool.
+    pub fn with_threads(tables: &'t StageTables, threads: Option<usize>) -> Result<Self, EmsError> {
+        let settings = EmsSettings {
+            threads,
+            ..EmsSettings::default()
+        };
+        settings.validate()?;
+        let problem = stepwise_problem(tables.layout, Storage::PolicyOnly, threads)?;
         Ok(Self {
             tables,
             solver: Solver::new(problem, tables.len().max(1))?,
+            threads: settings.resolved_threads(),
         })
+    }
+
+    /// The thread count this workspace's solves run with.
+    pub fn threads(&self) -> usize {
+        self.threads
     }
 
     /// The optimal controls (one table index per step) for `weights`, and the engine's
@@ -914,13 +942,15 @@ impl<'t> DpSweep<'t> {
         let started = Instant::now();
         let (controls, evaluations) = self.controls(weights)?;
         let runtime_s = started.elapsed().as_secs_f64();
-        ems.evaluate(
+        let mut result = ems.evaluate(
             self.tables,
             &controls,
             weights,
             StrategyKind::Dp,
             runtime_s,
             evaluations,
-        )
+        )?;
+        result.threads = self.threads;
+        Ok(result)
     }
 }

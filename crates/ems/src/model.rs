@@ -40,10 +40,11 @@ pub(crate) fn control_axis(layout: ControlLayout) -> Result<Axis, EmsError> {
     )?)
 }
 
-/// DP settings: one thread (deterministic, the benchmark's single core), full storage.
-pub(crate) fn dp_settings(storage: Storage) -> Settings {
+/// DP settings: the given storage and threads (`EmsSettings::threads`; results do not depend
+/// on them).
+pub(crate) fn dp_settings(storage: Storage, threads: Option<usize>) -> Settings {
     Settings {
-        threads: Some(1),
+        threads,
         storage,
         ..Settings::default()
     }
@@ -53,10 +54,11 @@ pub(crate) fn dp_settings(storage: Storage) -> Settings {
 pub(crate) fn stepwise_problem(
     layout: ControlLayout,
     storage: Storage,
+    threads: Option<usize>,
 ) -> Result<Problem, EmsError> {
     Ok(
         Problem::new(vec![gear_axis()?], vec![control_axis(layout)?])?
-            .with_settings(dp_settings(storage))?,
+            .with_settings(dp_settings(storage, threads))?,
     )
 }
 

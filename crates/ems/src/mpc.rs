@@ -160,7 +160,7 @@ pub(crate) fn run(
     options.validate()?;
     let started = Instant::now();
     let layout = tables.layout();
-    let problem = stepwise_problem(layout, Storage::Full)?;
+    let problem = stepwise_problem(layout, Storage::Full, ems.settings().threads)?;
     let settings = MpcSettings {
         step_s: tables.step_s(),
         ..MpcSettings::new(options.prediction_horizon, options.control_horizon)

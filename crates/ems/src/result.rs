@@ -250,6 +250,10 @@ pub struct EmsResult {
     /// Receding-horizon controller time per solve (`None` for the other strategies).
     #[serde(default)]
     pub solve_times: Option<SolveTimes>,
+    /// Threads the strategy's DP solves ran with ([`crate::EmsSettings::threads`], `None`
+    /// resolved to the ambient pool's size); 1 for the baselines, which have no DP.
+    #[serde(default)]
+    pub threads: usize,
 }
 
 /// Controller time per receding-horizon solve: prediction, the predicted stages' tables and

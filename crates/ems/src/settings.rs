@@ -290,6 +290,12 @@ pub struct EmsSettings {
     pub conventions: Conventions,
     /// The parts' static strengths as bounds of the problem.
     pub static_limits: StaticLimits,
+    /// Threads of every DP solve (DP, accumulated DP, the beta sweep, the MPC's horizon
+    /// problems). `None` (default): the ambient rayon pool, all cores unless
+    /// `RAYON_NUM_THREADS` says otherwise; `Some(1)`: strictly serial. Results are
+    /// bit-identical for any count; each records the count it ran with
+    /// ([`crate::EmsResult::threads`]).
+    pub threads: Option<usize>,
 }
 
 impl Default for EmsSettings {
@@ -298,6 +304,7 @@ impl Default for EmsSettings {
             em1_step_nm: 4.0,
             conventions: Conventions::default(),
             static_limits: StaticLimits::default(),
+            threads: None,
         }
     }
 }
@@ -345,8 +352,28 @@ impl EmsSettings {
         if !(self.em1_step_nm.is_finite() && self.em1_step_nm > 0.0) {
             return Err(setting("em1_step_nm", self.em1_step_nm, "finite and > 0"));
         }
+        if self.threads == Some(0) {
+            return Err(setting("threads", 0, "at least 1 (or left out: all cores)"));
+        }
         Ok(())
     }
+
+    /// The thread count the DP solves run with: `threads`, or for `None` the ambient rayon
+    /// pool's size (`RAYON_NUM_THREADS` if set, else the machine's cores).
+    pub fn resolved_threads(&self) -> usize {
+        self.threads.unwrap_or_else(ambient_threads)
+    }
+}
+
+/// The size rayon gives its global pool: `RAYON_NUM_THREADS` if it is a positive number, else
+/// the available parallelism (1 if unknown).
+fn ambient_threads() -> usize {
+    std::env::var("RAYON_NUM_THREADS")
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+        .filter(|&n| n > 0)
+        .or_else(|| std::thread::available_parallelism().ok().map(usize::from))
+        .unwrap_or(1)
 }
 
 /// The weights of one optimisation: the fatigue weight and the shift cost.

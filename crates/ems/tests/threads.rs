@@ -1,0 +1,102 @@
+//! DP, the beta sweep, the accumulated DP and MPC give the same bits on 1, 2 and 4 threads
+//! (`EmsSettings::threads`), and every result records the count it ran with.
+
+mod common;
+
+use common::{ems, short_tables};
+use lifedrive_ems::{
+    AccumulatedSettings, DpSweep, Ems, EmsResult, EmsSettings, MpcOptions, Weights, paper_beta,
+};
+
+/// Everything a run computes, without what depends on the clock or the thread count.
+fn computed(r: &EmsResult) -> EmsResult {
+    EmsResult {
+        runtime_s: 0.0,
+        tables_s: 0.0,
+        solve_times: None,
+        threads: 0,
+        ..r.clone()
+    }
+}
+
+/// Every strategy with a DP inside, on `threads` threads.
+fn runs(threads: usize) -> Vec<EmsResult> {
+    let e: Ems = ems()
+        .with_settings(EmsSettings {
+            threads: Some(threads),
+            ..EmsSettings::default()
+        })
+        .unwrap();
+    let tables = short_tables();
+    let betas = [0.0, paper_beta(1).unwrap(), paper_beta(14).unwrap()];
+    let mut out = e.dp_sweep(tables, &betas, &Weights::default()).unwrap();
+    let mut sweep = DpSweep::with_threads(tables, Some(threads)).unwrap();
+    assert_eq!(sweep.threads(), threads);
+    for &beta in &betas {
+        out.push(sweep.solve(&e, &Weights::beta(beta)).unwrap());
+    }
+    let w14 = Weights::beta(paper_beta(14).unwrap());
+    out.push(e.dp(tables, &w14).unwrap());
+    let accumulated = AccumulatedSettings {
+        grid_points: 61,
+        ..AccumulatedSettings::default()
+    };
+    out.push(e.dp_accumulated(tables, &w14, &accumulated).unwrap());
+    for (m_p, m_c) in [(1, 1), (5, 1), (9, 2)] {
+        out.push(e.mpc(tables, &w14, &MpcOptions::new(m_p, m_c)).unwrap());
+    }
+    for r in &out {
+        assert_eq!(r.threads, threads, "{:?} records its threads", r.strategy);
+    }
+    out
+}
+
+#[test]
+fn one_two_and_four_threads_give_the_same_bits() {
+    let serial: Vec<EmsResult> = runs(1).iter().map(computed).collect();
+    for threads in [2, 4] {
+        let parallel: Vec<EmsResult> = runs(threads).iter().map(computed).collect();
+        assert_eq!(serial.len(), parallel.len());
+        for (s, p) in serial.iter().zip(&parallel) {
+            assert_eq!(
+                s.objective_j.to_bits(),
+                p.objective_j.to_bits(),
+                "{:?} beta {} on {threads} threads",
+                s.strategy,
+                s.beta
+            );
+            assert_eq!(
+                s, p,
+                "{:?} beta {} on {threads} threads",
+                s.strategy, s.beta
+            );
+        }
+    }
+}
+
+#[test]
+fn zero_threads_is_refused_naming_the_field() {
+    let bad = EmsSettings {
+        threads: Some(0),
+        ..EmsSettings::default()
+    };
+    let e = ems().with_settings(bad).map(|_| ()).unwrap_err();
+    assert!(e.to_string().contains("`threads` = 0"), "{e}");
+    let e = DpSweep::with_threads(short_tables(), Some(0))
+        .map(|_| ())
+        .unwrap_err();
+    assert!(e.to_string().contains("`threads` = 0"), "{e}");
+    let text = "(em1_step_nm: 4.0, threads: Some(0))";
+    let e = EmsSettings::from_ron_str(text, std::path::Path::new("s.ron")).unwrap_err();
+    assert!(e.to_string().contains("s.ron:1:"), "{e}");
+}
+
+#[test]
+fn threads_are_read_from_ron_and_default_to_the_ambient_pool() {
+    let s = EmsSettings::from_ron_str("(threads: Some(3))", std::path::Path::new("s.ron")).unwrap();
+    assert_eq!(s.threads, Some(3));
+    assert_eq!(s.resolved_threads(), 3);
+    let d = EmsSettings::from_ron_str("()", std::path::Path::new("s.ron")).unwrap();
+    assert_eq!(d.threads, None);
+    assert!(d.resolved_threads() >= 1);
+}
