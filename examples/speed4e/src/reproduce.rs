@@ -25,9 +25,6 @@ pub(crate) struct Args {
     /// No progress bars.
     #[arg(long)]
     pub(crate) quiet: bool,
-    /// Threads for the sensitivity study over the convention sets.
-    #[arg(long, default_value_t = 2)]
-    pub(crate) threads: usize,
 }
 
 /// The paper's figures (Tao et al., Tables 2 and 3; WLTC, `m_c = 1`).
@@ -114,7 +111,7 @@ fn mpc5(loaded: &Loaded, beta: f64) -> Result<(EmsResult, MpcSummary)> {
 }
 
 /// Runs every computation of the study.
-pub(crate) fn compute(problem: &ProblemArgs, quiet: bool, threads: usize) -> Result<Study> {
+pub(crate) fn compute(problem: &ProblemArgs, quiet: bool) -> Result<Study> {
     let started = Instant::now();
     let mut t = Timings::default();
     let mut lap = {
@@ -166,7 +163,7 @@ pub(crate) fn compute(problem: &ProblemArgs, quiet: bool, threads: usize) -> Res
         .map(|(_, s)| (s.horizon as f64, s.base.runtime_s))
         .unzip();
     let fit = fit_line(&x, &y).context("fitting runtime = a + b m_p")?;
-    let sensitivity = crate::sensitivity::compute(&loaded, threads)?;
+    let sensitivity = crate::sensitivity::compute(&loaded)?;
     t.sensitivity_s = lap();
     t.total_s = started.elapsed().as_secs_f64();
     Ok(Study {
@@ -284,7 +281,7 @@ pub(crate) fn run(args: &Args) -> Result<()> {
     let m = machine();
     let out = &args.out;
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
-    let mut study = compute(&args.problem, args.quiet, args.threads)?;
+    let mut study = compute(&args.problem, args.quiet)?;
     let written = figures::all(&study, out)?;
     let cal = calibration(&study);
     let table2 = table2(&study);

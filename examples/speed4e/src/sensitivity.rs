@@ -17,9 +17,6 @@ use crate::study::{Loaded, ProblemArgs, print_json};
 pub(crate) struct Args {
     #[command(flatten)]
     pub(crate) problem: ProblemArgs,
-    /// Threads over the convention sets (1: the one-core figure).
-    #[arg(long, default_value_t = 1)]
-    pub(crate) threads: usize,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub(crate) json: bool,
@@ -33,14 +30,29 @@ pub(crate) struct Sensitivity {
     pub(crate) threads: usize,
 }
 
-/// Runs every convention set of [`convention_sets`] on `threads` threads (the sets are
-/// independent; each thread takes every `threads`-th set, and the order is kept).
-pub(crate) fn compute(loaded: &Loaded, threads: usize) -> Result<Sensitivity> {
+/// Runs every convention set of [`convention_sets`] on the EMS settings' threads (`--threads`,
+/// default all cores): the sets are independent, each thread takes every `threads`-th set and
+/// the order is kept. On more than one thread each set's DP solves run serially, so the
+/// command uses the threads it was given and no more (a stepwise DP stage has too little work
+/// to pay for a split: `docs/benchmarks.md`).
+pub(crate) fn compute(loaded: &Loaded) -> Result<Sensitivity> {
     let started = Instant::now();
     let sets = convention_sets();
     let options = SensitivityOptions::default();
-    let threads = threads.clamp(1, sets.len());
-    let run = |c: Conventions| sensitivity_set(&loaded.ems, &loaded.cycle, c, &options);
+    let threads = loaded
+        .ems
+        .settings()
+        .resolved_threads()
+        .clamp(1, sets.len());
+    let ems = if threads > 1 {
+        loaded.ems.with_settings(lifedrive_ems::EmsSettings {
+            threads: Some(1),
+            ..loaded.ems.settings().clone()
+        })?
+    } else {
+        loaded.ems.clone()
+    };
+    let run = |c: Conventions| sensitivity_set(&ems, &loaded.cycle, c, &options);
     let mut slots: Vec<Option<Result<SetOutcome, lifedrive_ems::EmsError>>> =
         (0..sets.len()).map(|_| None).collect();
     if threads == 1 {
@@ -88,7 +100,7 @@ pub(crate) fn compute(loaded: &Loaded, threads: usize) -> Result<Sensitivity> {
 
 pub(crate) fn run(args: &Args) -> Result<()> {
     let loaded = args.problem.load()?;
-    let s = compute(&loaded, args.threads)?;
+    let s = compute(&loaded)?;
     if args.json {
         #[derive(serde::Serialize)]
         struct Json<'a> {

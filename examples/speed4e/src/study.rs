@@ -35,6 +35,11 @@ pub(crate) struct ProblemArgs {
     /// The fatigue conventions and the static limits.
     #[command(flatten)]
     pub(crate) conventions: ConventionArgs,
+    /// Threads the command may use (default: all cores). One DP solves on them
+    /// (`EmsSettings::threads`); the sensitivity study spreads its convention sets over them,
+    /// each set's solves then serial.
+    #[arg(long)]
+    pub(crate) threads: Option<usize>,
 }
 
 /// The fatigue conventions of a study (`EmsSettings::conventions`, `static_limits`).
@@ -184,9 +189,13 @@ impl ProblemArgs {
     pub(crate) fn load(&self) -> Result<Loaded> {
         let cycle_path = resolve(&self.cycle);
         let vehicle_path = resolve(&self.vehicle);
+        let settings = EmsSettings {
+            threads: self.threads,
+            ..self.conventions.settings()
+        };
         let ems = load_ems(
             &vehicle_path,
-            self.conventions.settings(),
+            settings,
             load_options(self.allow_implausible),
         )?;
         let cycle = load_cycle(&self.cycle)?;
@@ -306,6 +315,8 @@ pub(crate) struct Summary {
     pub(crate) fatigue_term: f64,
     /// `D_sun / D_pinion`, accounted as the lives.
     pub(crate) damage_ratio: f64,
+    /// Threads the strategy's DP solves ran with (1 for the baselines).
+    pub(crate) threads: usize,
 }
 
 /// The two parts' details.
@@ -349,6 +360,7 @@ impl Summary {
             fatigue_deviation_sq: r.fatigue_deviation_sq,
             fatigue_term: r.fatigue_term,
             damage_ratio: r.damage_ratio,
+            threads: r.threads,
         }
     }
 }

@@ -64,7 +64,7 @@ pub(crate) fn beta_sweep(
     quiet: bool,
 ) -> Result<Vec<(lifedrive_ems::EmsResult, Swept<Summary>)>> {
     let bar = progress(PAPER_BETA_COUNT, quiet, "DP beta sweep");
-    let mut sweep = DpSweep::new(&loaded.tables)?;
+    let mut sweep = DpSweep::with_threads(&loaded.tables, loaded.ems.settings().threads)?;
     let mut out = Vec::with_capacity(PAPER_BETA_COUNT);
     for p in 0..PAPER_BETA_COUNT {
         let r = sweep.solve(&loaded.ems, &Weights::beta(paper_beta(p)?))?;
