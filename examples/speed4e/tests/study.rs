@@ -277,3 +277,28 @@ fn reproduce_into_a_file_is_one_clear_line() {
         &["Cargo.toml: cannot create"],
     );
 }
+
+#[test]
+fn threads_are_one_flag_and_recorded_in_the_json() {
+    let one = json(&["dp", "--cycle", SHORT, "--threads", "1", "--json"]);
+    let two = json(&["dp", "--cycle", SHORT, "--threads", "2", "--json"]);
+    assert_eq!(one["threads"], 1);
+    assert_eq!(two["threads"], 2);
+    assert_eq!(one["energy_kwh"], two["energy_kwh"]);
+    assert_eq!(one["service_life_km"], two["service_life_km"]);
+    let mpc = json(&[
+        "mpc",
+        "--cycle",
+        SHORT,
+        "--horizon",
+        "3",
+        "--threads",
+        "2",
+        "--json",
+    ]);
+    assert_eq!(mpc["threads"], 2);
+    check_bad(
+        &["dp", "--cycle", SHORT, "--threads", "0"],
+        &["`threads` = 0", "at least 1"],
+    );
+}
