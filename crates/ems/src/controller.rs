@@ -123,7 +123,7 @@ impl<'e> Speed4eController<'e> {
         options.validate()?;
         let builder = ems.builder()?;
         let layout = builder.layout();
-        let problem = stepwise_problem(layout, Storage::Full)?;
+        let problem = stepwise_problem(layout, Storage::Full, ems.settings().threads)?;
         let settings = MpcSettings {
             step_s,
             ..MpcSettings::new(options.prediction_horizon, options.control_horizon)
