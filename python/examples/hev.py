@@ -111,19 +111,35 @@ def cycle():
     return data[:, 1], data[:, 2], data[:, 3]
 
 
+# The final-constraint methods, as the Rust example (crates/dp/examples/dpm_hev) and
+# `lifedrive.dp.hev_rust` name them, with the forward pass each simulates with (the Rust one's
+# "dpm_preset_hard", DPM's interpolated policy, needs off-grid controls: Rust models only).
+FORWARD = {
+    "level_set": "value",
+    "level_set_strict": "value",
+    "dpm_myinf": "value",
+    "hard": "value",
+    "dpm_preset_level_set": "value",
+    "dpm_preset_hard_value": "value",
+}
+
+
 def problem(method="level_set", soc_points=61, split_points=21):
-    """hev_main.m's grids; the final SOC in [0.55, 0.56] by the level set (default), as a hard
-    target with DPM's MyInf = 1000, or as a hard target with true infinity."""
+    """hev_main.m's grids; the final SOC in [0.55, 0.56] by the level set with renormalised
+    corners (default) or strict, as a hard target with MyInf = 1000 or with true infinity, or
+    with DPM's preset (MyInf = 1000, terminal cost on the grid, DPM's level-set variant)."""
     target = ([0.55], [0.56])
     kw = {}
+    fc = dp.level_set(*target) if "level_set" in method else dp.hard(*target)
     if method == "level_set":
-        fc = dp.level_set(*target)
         kw["renormalise"] = True
     elif method == "dpm_myinf":
-        fc = dp.hard(*target)
         kw["infeasibility_penalty"] = 1000.0
-    else:
-        fc = dp.hard(*target)
+    elif method.startswith("dpm_preset"):
+        kw["infeasibility_penalty"] = 1000.0
+        kw["preset"] = "dpm"
+    elif method not in FORWARD:
+        raise ValueError(f"method {method!r}: expected one of {sorted(FORWARD)}")
     return dp.Problem(
         [dp.Axis.uniform("soc", 0.4, 0.7, soc_points)],
         [dp.Axis.uniform("split", -1.0, 1.0, split_points)],
@@ -134,9 +150,10 @@ def problem(method="level_set", soc_points=61, split_points=21):
 
 def main():
     v, a, g = cycle()
-    for method in ("level_set", "dpm_myinf", "hard"):
+    for method, forward in FORWARD.items():
         t0 = time.perf_counter()
-        res = dp.solve(hev, problem(method), horizon=len(v), x0=[0.55], inputs=[v, a, g])
+        res = dp.solve(hev, problem(method), horizon=len(v), x0=[0.55], inputs=[v, a, g],
+                       forward=forward)
         dt = time.perf_counter() - t0
         if res.status != "solved":
             print(f"{method:10s} {res.status} from stage {res.status_stage} ({dt:.2f} s)")

@@ -182,8 +182,13 @@ class Problem:
         renormalise: bool = False,
         storage: str = "full",
         threads: Optional[int] = None,
+        preset: Optional[str] = None,
+        terminal: Optional[str] = None,
+        level_set_variant: Optional[str] = None,
     ) -> None:
-        """Validates the problem once."""
+        """Validates the problem once (``preset="dpm"``: DPM's settings with
+        ``infeasibility_penalty`` as MyInf; ``terminal`` ``"exact"``/``"grid_table"``,
+        ``level_set_variant`` ``"reachable"``/``"dpm"``)."""
     @property
     def state_nodes(self) -> int:
         """Number of state nodes."""
@@ -234,7 +239,7 @@ def solve(
     inputs: Optional[Sequence[ArrayLike]] = None,
     forward: str = "value",
 ) -> DpResult:
-    """Solves ``problem`` over ``horizon`` stages for a vectorised model and simulates from ``x0``."""
+    """Solves ``problem`` over ``horizon`` stages for a vectorised model and simulates from ``x0``. ``forward``: ``"value"``, ``"policy"`` or ``"interpolated_policy"``."""
 
 def two_tanks_rust(
     states: int = 51,
@@ -246,8 +251,17 @@ def two_tanks_rust(
     infeasibility_penalty: Optional[float] = None,
     forward: str = "value",
     threads: Optional[int] = None,
+    preset: Optional[str] = None,
 ) -> DpResult:
     """The Rust two-tank benchmark model, for comparison with a numpy model."""
+
+def hev_rust(
+    method: str = "level_set",
+    stages: Optional[int] = None,
+    soc_points: int = 61,
+    split_points: int = 21,
+) -> DpResult:
+    """The Rust HEV example (crates/dp/examples/dpm_hev) with a method of python/examples/hev.py."""
 
 # ----- lifedrive.ems ----------------------------------------------------------------------
 
@@ -307,14 +321,29 @@ class EmsResult:
     def trajectory(self) -> Dict[str, _F64]:
         """The per-step trajectory: one numpy array per step-record field."""
     def to_dict(self) -> Dict[str, Any]:
-        """The summary with the keys of ``speed4e dp --json`` plus ``trajectory``."""
+        """The summary with the keys of ``speed4e dp --json`` (conventions, static limits,
+        limiting mode, per-part pitting and bending, overload) plus ``trajectory``."""
 
 class Ems:
     """The Speed4E powertrain with its maps and gear parts."""
 
     @staticmethod
-    def load(dir: _Path) -> "Ems":
-        """Loads a maps directory with the default settings."""
+    def load(
+        dir: _Path,
+        *,
+        miner: str = "elementary",
+        static: str = "proportional",
+        flanks: str = "worse-flank-life",
+        beta_scaling: str = "raw",
+        static_limits: str = "enforce",
+        allow_implausible: bool = False,
+        em1_step_nm: float = 4.0,
+    ) -> "Ems":
+        """Loads a maps directory; the keywords are the CLI's ``--miner``, ``--static``,
+        ``--flanks``, ``--beta-scaling``, ``--static-limits``, ``--allow-implausible``."""
+    @property
+    def settings(self) -> Dict[str, Any]:
+        """``em1_step_nm``, ``conventions`` and ``static_limits`` of the study."""
     def stage_tables(self, cycle: Cycle) -> StageTables:
         """The stage tables of a cycle."""
     def dp(self, tables: StageTables, beta: float) -> EmsResult:

@@ -22,10 +22,29 @@ terminal cost ``F(x_N)`` is added to the cost of the last stage (``k == horizon 
 
 The options of the Rust crate: continuous (uniform or grid) and categorical axes, true infinite
 or DPM's finite infeasibility, renormalised interpolation, full or policy-only storage, hard,
-penalty and level-set final constraints, value- and policy-based forward passes.
+penalty and level-set final constraints, value- and policy-based forward passes, and DPM's
+preset (``Problem(..., preset="dpm", infeasibility_penalty=MyInf)``, ``terminal``,
+``level_set_variant``). DPM's interpolated-policy forward pass (``"interpolated_policy"``)
+applies controls off the control grid, which a cached numpy model cannot evaluate: it runs for
+the Rust reference models (:func:`two_tanks_rust`, :func:`hev_rust`) only.
 """
 
-from ._lifedrive import Axis, DpResult, FinalConstraint, Problem, solve, two_tanks_rust
+from . import errors as _errors
+from ._lifedrive import Axis, DpResult, FinalConstraint, Problem, hev_rust, two_tanks_rust
+from ._lifedrive import solve as _solve
+
+
+def solve(model, problem, horizon, x0, *, inputs=None, forward="value"):
+    """Solves ``problem`` over ``horizon`` stages for a vectorised model and simulates from
+    ``x0``; ``forward`` is ``"value"`` or ``"policy"`` (see the module docs)."""
+    if forward == "interpolated_policy":
+        raise _errors.InputError(
+            "`forward` is \"interpolated_policy\": DPM's interpolated policy applies controls "
+            "off the control grid, which a Python model's cached stage tables cannot evaluate; "
+            "use \"value\" or \"policy\" (the Rust models two_tanks_rust and hev_rust take it)"
+        )
+    return _solve(model, problem, horizon, x0, inputs=inputs, forward=forward)
+
 
 __all__ = [
     "Axis",
@@ -34,6 +53,7 @@ __all__ = [
     "Problem",
     "solve",
     "two_tanks_rust",
+    "hev_rust",
     "hard",
     "penalty",
     "level_set",

@@ -13,8 +13,9 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
 use lifedrive_dp::{
-    Axis, FinalConstraint, ForwardMode, Infeasibility, InfiniteCorners, Model, NoTerminalCost,
-    Problem, Progress, Settings, Solver, Status, Storage, TargetBox, Trajectory,
+    Axis, FinalConstraint, ForwardMode, Infeasibility, InfiniteCorners, LevelSetVariant, Model,
+    NoTerminalCost, Problem, Progress, Settings, Solver, Status, Storage, TargetBox, TerminalEval,
+    Trajectory,
 };
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2};
 use pyo3::prelude::*;
@@ -146,6 +147,59 @@ impl PyFinalConstraint {
     }
 }
 
+/// The engine settings of `infeasibility_penalty`, `preset`, `terminal` and `level_set_variant`
+/// (shared by `Problem` and the Rust reference models).
+fn base_settings(
+    infeasibility_penalty: Option<f64>,
+    preset: Option<&str>,
+    terminal: Option<&str>,
+    level_set_variant: Option<&str>,
+) -> PyResult<Settings> {
+    let mut settings = match preset {
+        None => Settings {
+            infeasibility: match infeasibility_penalty {
+                None => Infeasibility::Infinite,
+                Some(penalty) => Infeasibility::Finite { penalty },
+            },
+            ..Settings::default()
+        },
+        Some("dpm") => match infeasibility_penalty {
+            Some(my_inf) => Settings::dpm(my_inf),
+            None => {
+                return Err(errors::input(
+                    "`preset` \"dpm\" needs `infeasibility_penalty` (DPM's MyInf, e.g. 1e4)",
+                ));
+            }
+        },
+        Some(other) => {
+            return Err(errors::input(format!(
+                "`preset` is {other:?}: expected None or \"dpm\""
+            )));
+        }
+    };
+    match terminal {
+        None => {}
+        Some("exact") => settings.terminal = TerminalEval::Exact,
+        Some("grid_table") => settings.terminal = TerminalEval::GridTable,
+        Some(other) => {
+            return Err(errors::input(format!(
+                "`terminal` is {other:?}: expected \"exact\" or \"grid_table\""
+            )));
+        }
+    }
+    match level_set_variant {
+        None => {}
+        Some("reachable") => settings.level_set = LevelSetVariant::Reachable,
+        Some("dpm") => settings.level_set = LevelSetVariant::Dpm,
+        Some(other) => {
+            return Err(errors::input(format!(
+                "`level_set_variant` is {other:?}: expected \"reachable\" or \"dpm\""
+            )));
+        }
+    }
+    Ok(settings)
+}
+
 /// States, controls, final constraint and settings, validated once.
 #[pyclass(module = "lifedrive.dp", name = "Problem", frozen, from_py_object)]
 #[derive(Clone)]
@@ -157,10 +211,16 @@ pub(crate) struct PyProblem {
 impl PyProblem {
     /// `infeasibility_penalty`: `None` for true infinity (default), a number for DPM's finite
     /// `MyInf`; `renormalise`: interpolate next to infeasible nodes with the finite corners;
-    /// `storage`: `"full"` or `"policy_only"`; `threads`: `None` (all cores) or a count.
+    /// `storage`: `"full"` or `"policy_only"`; `threads`: `None` (all cores) or a count;
+    /// `preset="dpm"`: DPM's settings (`Settings::dpm` with `infeasibility_penalty` as MyInf:
+    /// the terminal cost tabulated on the grid, DPM's level-set minimisation); `terminal`
+    /// (`"exact"`, `"grid_table"`) and `level_set_variant` (`"reachable"`, `"dpm"`) override
+    /// the preset's.
     #[new]
     #[pyo3(signature = (states, controls, final_constraint = None, *, infeasibility_penalty = None,
-        renormalise = false, storage = "full", threads = None))]
+        renormalise = false, storage = "full", threads = None, preset = None, terminal = None,
+        level_set_variant = None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         states: Vec<PyAxis>,
         controls: Vec<PyAxis>,
@@ -169,6 +229,9 @@ impl PyProblem {
         renormalise: bool,
         storage: &str,
         threads: Option<usize>,
+        preset: Option<&str>,
+        terminal: Option<&str>,
+        level_set_variant: Option<&str>,
     ) -> PyResult<Self> {
         let storage = match storage {
             "full" => Storage::Full,
@@ -180,10 +243,6 @@ impl PyProblem {
             }
         };
         let settings = Settings {
-            infeasibility: match infeasibility_penalty {
-                None => Infeasibility::Infinite,
-                Some(penalty) => Infeasibility::Finite { penalty },
-            },
             infinite_corners: if renormalise {
                 InfiniteCorners::Renormalise
             } else {
@@ -191,7 +250,7 @@ impl PyProblem {
             },
             storage,
             threads,
-            ..Settings::default()
+            ..base_settings(infeasibility_penalty, preset, terminal, level_set_variant)?
         };
         let p = Problem::new(
             states.into_iter().map(|a| a.inner).collect(),
@@ -928,8 +987,9 @@ fn forward_mode(name: &str) -> PyResult<ForwardMode> {
     match name {
         "value" => Ok(ForwardMode::ValueBased),
         "policy" => Ok(ForwardMode::PolicyBased),
+        "interpolated_policy" => Ok(ForwardMode::InterpolatedPolicy),
         other => Err(errors::input(format!(
-            "`forward` is {other:?}: expected \"value\" or \"policy\""
+            "`forward` is {other:?}: expected \"value\", \"policy\" or \"interpolated_policy\""
         ))),
     }
 }
@@ -1006,7 +1066,7 @@ fn solve(
 /// model is compared with.
 #[pyfunction]
 #[pyo3(signature = (states = 51, controls = 21, stages = 200, ts_s = 0.01, constraint = "level_set",
-    *, infeasibility_penalty = None, forward = "value", threads = None))]
+    *, infeasibility_penalty = None, forward = "value", threads = None, preset = None))]
 #[allow(clippy::too_many_arguments)]
 fn two_tanks_rust(
     py: Python<'_>,
@@ -1018,6 +1078,7 @@ fn two_tanks_rust(
     infeasibility_penalty: Option<f64>,
     forward: &str,
     threads: Option<usize>,
+    preset: Option<&str>,
 ) -> PyResult<PyDpResult> {
     use lifedrive_dp::benchmarks::TwoTanks;
     let mode = forward_mode(forward)?;
@@ -1032,12 +1093,8 @@ fn two_tanks_rust(
         }
     };
     let settings = Settings {
-        infeasibility: match infeasibility_penalty {
-            None => Infeasibility::Infinite,
-            Some(penalty) => Infeasibility::Finite { penalty },
-        },
         threads,
-        ..Settings::default()
+        ..base_settings(infeasibility_penalty, preset, None, None)?
     };
     let problem = TwoTanks::problem(states, controls)
         .and_then(|p| p.with_final_constraint(fc))
@@ -1062,6 +1119,89 @@ fn two_tanks_rust(
     ))
 }
 
+/// DPM's HEV example (`crates/dp/examples/dpm_hev`), compiled in as the Rust reference of the
+/// numpy port (python/examples/hev.py).
+#[allow(dead_code)]
+#[path = "../../crates/dp/examples/dpm_hev/model.rs"]
+mod hev_model;
+
+/// The Rust HEV example (`crates/dp/examples/dpm_hev`: DPM's `hev.m` on JN1015, SOC from 0.55
+/// into [0.55, 0.56]) over its first `stages` stages (all 661 by default) with `method`, as
+/// `python/examples/hev.py` names them: `"level_set"` (renormalised corners),
+/// `"level_set_strict"`, `"dpm_myinf"` (hard target, MyInf 1000), `"hard"` (true infinity),
+/// `"dpm_preset_level_set"`, `"dpm_preset_hard"` (interpolated policy) and
+/// `"dpm_preset_hard_value"` (the DPM preset with MyInf 1000).
+#[pyfunction]
+#[pyo3(signature = (method = "level_set", stages = None, soc_points = 61, split_points = 21))]
+fn hev_rust(
+    py: Python<'_>,
+    method: &str,
+    stages: Option<usize>,
+    soc_points: usize,
+    split_points: usize,
+) -> PyResult<PyDpResult> {
+    use hev_model::{Hev, SOC0, jn1015, problem, target};
+    let mut cycle = jn1015();
+    if let Some(n) = stages {
+        if n == 0 || n > cycle.len() {
+            return Err(errors::input(format!(
+                "`stages` is {n}: expected 1..={}",
+                cycle.len()
+            )));
+        }
+        cycle.truncate(n);
+    }
+    let level_set = FinalConstraint::LevelSet(target());
+    let hard = FinalConstraint::Hard(target());
+    let (constraint, settings, mode) = match method {
+        "level_set" => (
+            level_set,
+            Settings {
+                infinite_corners: InfiniteCorners::Renormalise,
+                ..Settings::default()
+            },
+            ForwardMode::ValueBased,
+        ),
+        "level_set_strict" => (level_set, Settings::default(), ForwardMode::ValueBased),
+        "dpm_myinf" => (
+            hard,
+            base_settings(Some(1000.0), None, None, None)?,
+            ForwardMode::ValueBased,
+        ),
+        "hard" => (hard, Settings::default(), ForwardMode::ValueBased),
+        "dpm_preset_level_set" => (level_set, Settings::dpm(1000.0), ForwardMode::ValueBased),
+        "dpm_preset_hard" => (hard, Settings::dpm(1000.0), ForwardMode::InterpolatedPolicy),
+        "dpm_preset_hard_value" => (hard, Settings::dpm(1000.0), ForwardMode::ValueBased),
+        other => {
+            return Err(errors::input(format!(
+                "`method` is {other:?}: expected \"level_set\", \"level_set_strict\", \
+                 \"dpm_myinf\", \"hard\", \"dpm_preset_level_set\", \"dpm_preset_hard\" or \
+                 \"dpm_preset_hard_value\""
+            )));
+        }
+    };
+    let p = problem(soc_points, split_points)
+        .and_then(|p| p.with_final_constraint(constraint))
+        .and_then(|p| p.with_settings(settings))
+        .map_err(errors::dp)?;
+    let n = cycle.len();
+    let (t, report) = py
+        .detach(|| {
+            let mut solver = Solver::<Hev>::new(p, n)?;
+            let mut solution = solver.solve(&Hev, &cycle, &NoTerminalCost)?;
+            let report = *solution.report();
+            let t = solution.simulate(&[SOC0], mode)?;
+            Ok::<_, lifedrive_dp::DpError>((t, report))
+        })
+        .map_err(errors::dp)?;
+    Ok(PyDpResult::new(
+        &t,
+        report.evaluations,
+        (0, 0.0),
+        report.memory_bytes,
+    ))
+}
+
 /// Adds the DP classes and functions.
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyAxis>()?;
@@ -1070,5 +1210,6 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyDpResult>()?;
     m.add_function(wrap_pyfunction!(solve, m)?)?;
     m.add_function(wrap_pyfunction!(two_tanks_rust, m)?)?;
+    m.add_function(wrap_pyfunction!(hev_rust, m)?)?;
     Ok(())
 }

@@ -4,9 +4,11 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use lifedrive_ems::{
-    DecayTable, Ems, EmsResult, EmsSettings, MpcOptions, Prediction, SpeedPrediction, StageTables,
-    Weights, paper_beta, paper_betas,
+    BetaScaling, Conventions, DecayTable, Ems, EmsResult, EmsSettings, FlankAccounting, MinerRule,
+    MpcOptions, Prediction, SpeedPrediction, StageTables, StaticConvention, StaticLimits, Weights,
+    paper_beta, paper_betas,
 };
+use lifedrive_powertrain::LoadOptions;
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -77,6 +79,95 @@ fn prediction(predictor: &str, speed: &str) -> PyResult<Prediction> {
     }
 }
 
+/// A setting named as its CLI flag, with the values the CLI accepts.
+fn choice<T: Copy>(flag: &str, value: &str, options: &[(&str, T)]) -> PyResult<T> {
+    options
+        .iter()
+        .find(|(name, _)| *name == value)
+        .map(|(_, v)| *v)
+        .ok_or_else(|| {
+            let names: Vec<String> = options.iter().map(|(n, _)| format!("{n:?}")).collect();
+            errors::input(format!(
+                "`{flag}` is {value:?}: expected one of {}",
+                names.join(", ")
+            ))
+        })
+}
+
+/// The settings of `Ems.load`'s keywords (the CLI's `--miner`, `--static`, `--flanks`,
+/// `--beta-scaling`, `--static-limits`).
+fn settings(
+    em1_step_nm: f64,
+    miner: &str,
+    static_convention: &str,
+    flanks: &str,
+    beta_scaling: &str,
+    static_limits: &str,
+) -> PyResult<EmsSettings> {
+    let s = EmsSettings {
+        em1_step_nm,
+        conventions: Conventions {
+            miner: choice(
+                "miner",
+                miner,
+                &[
+                    ("original", MinerRule::Original),
+                    ("elementary", MinerRule::Elementary),
+                    ("haibach", MinerRule::Haibach),
+                    ("iso-long-life", MinerRule::IsoLongLife),
+                ],
+            )?,
+            static_convention: choice(
+                "static",
+                static_convention,
+                &[
+                    ("proportional", StaticConvention::ProportionalToEndurance),
+                    ("iso-method-b", StaticConvention::UnityInfluenceFactors),
+                ],
+            )?,
+            flanks: choice(
+                "flanks",
+                flanks,
+                &[
+                    ("worse-flank-life", FlankAccounting::WorseFlankLife),
+                    ("worse-flank", FlankAccounting::WorseFlank),
+                    ("summed-flanks", FlankAccounting::SummedFlanks),
+                ],
+            )?,
+            beta_scaling: choice(
+                "beta_scaling",
+                beta_scaling,
+                &[
+                    ("raw", BetaScaling::Raw),
+                    ("per-second", BetaScaling::PerSecond),
+                ],
+            )?,
+        },
+        static_limits: choice(
+            "static_limits",
+            static_limits,
+            &[
+                ("enforce", StaticLimits::Enforce),
+                ("best-admissible", StaticLimits::BestAdmissible),
+                ("ignore", StaticLimits::Ignore),
+            ],
+        )?,
+    };
+    s.validate().map_err(errors::ems)?;
+    Ok(s)
+}
+
+/// A serde value as the Python object `json.loads` makes of its JSON (non-finite numbers are
+/// `None`, as in the CLI's JSON).
+pub(crate) fn json_value<'py, T: serde::Serialize>(
+    py: Python<'py>,
+    value: &T,
+) -> PyResult<Bound<'py, PyAny>> {
+    let text = serde_json::to_string(value)
+        .map_err(|e| errors::input(format!("cannot represent a result as JSON: {e}")))?;
+    py.import("json")?.call_method1("loads", (text,))
+}
+
 fn weights(beta: f64) -> PyResult<Weights> {
     let w = Weights::beta(beta);
     w.validate().map_err(errors::ems)?;
@@ -85,12 +176,59 @@ fn weights(beta: f64) -> PyResult<Weights> {
 
 #[pymethods]
 impl PyEms {
-    /// Loads the powertrain and gear parts of a directory with the default settings.
+    /// Loads the powertrain and gear parts of a directory. The keywords are the CLI's flags
+    /// with their values: `miner` (`"original"`, `"elementary"`, `"haibach"`,
+    /// `"iso-long-life"`), `static` (`"proportional"`, `"iso-method-b"`), `flanks`
+    /// (`"worse-flank-life"`, `"worse-flank"`, `"summed-flanks"`), `beta_scaling` (`"raw"`,
+    /// `"per-second"`), `static_limits` (`"enforce"`, `"best-admissible"`, `"ignore"`),
+    /// `allow_implausible` (implausible file values become Python warnings, not errors) and
+    /// `em1_step_nm` (EM1's torque grid step).
     #[staticmethod]
-    fn load(dir: PathBuf) -> PyResult<Self> {
-        Ems::from_dir(&dir, EmsSettings::default())
-            .map(|inner| Self { inner })
-            .map_err(errors::ems)
+    #[pyo3(signature = (dir, *, miner = "elementary", r#static = "proportional",
+        flanks = "worse-flank-life", beta_scaling = "raw", static_limits = "enforce",
+        allow_implausible = false, em1_step_nm = 4.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn load(
+        py: Python<'_>,
+        dir: PathBuf,
+        miner: &str,
+        r#static: &str,
+        flanks: &str,
+        beta_scaling: &str,
+        static_limits: &str,
+        allow_implausible: bool,
+        em1_step_nm: f64,
+    ) -> PyResult<Self> {
+        let settings = settings(
+            em1_step_nm,
+            miner,
+            r#static,
+            flanks,
+            beta_scaling,
+            static_limits,
+        )?;
+        let options = if allow_implausible {
+            LoadOptions::allowing_implausible()
+        } else {
+            LoadOptions::default()
+        };
+        let (inner, warnings) = py
+            .detach(|| Ems::from_dir_with(&dir, settings, options))
+            .map_err(errors::ems)?;
+        for w in &warnings {
+            let category = py.get_type::<pyo3::exceptions::PyUserWarning>();
+            let message = std::ffi::CString::new(w.to_string().replace('\0', " "))
+                .map_err(|e| errors::input(e.to_string()))?;
+            PyErr::warn(py, &category, &message, 1)?;
+        }
+        Ok(Self { inner })
+    }
+
+    /// The settings the study was loaded with: `em1_step_nm`, `conventions` (as in the
+    /// results) and `static_limits`.
+    #[getter]
+    fn settings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        json_value(py, self.inner.settings())
     }
 
     /// The stage tables of `cycle` (built once per cycle).
@@ -339,42 +477,45 @@ impl PyEmsResult {
         Ok(d)
     }
 
-    /// The summary with the keys of `speed4e dp --json` (and, for MPC, `solve_time_ms`
-    /// omitted), plus `trajectory` (numpy arrays). Infinite lives are `None`, as in the JSON.
+    /// The summary with the keys of `speed4e dp --json` (for MPC, without the CLI's run
+    /// settings and solve times), plus `objective_j`, `evaluations`, `fallbacks` and
+    /// `trajectory` (numpy arrays). Non-finite numbers (an infinite life) are `None`, as in the
+    /// JSON; `conventions`, `static_limits`, `limiting_mode` and the per-part `parts` (pitting
+    /// and bending) are spelled as there.
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let r = &self.inner;
-        let finite = |x: f64| if x.is_finite() { Some(x) } else { None };
-        let d = PyDict::new(py);
-        d.set_item("strategy", r.strategy.name())?;
-        d.set_item("cycle", &r.cycle)?;
-        d.set_item("beta", r.beta)?;
-        d.set_item("distance_km", r.distance_km)?;
-        d.set_item("energy_kwh", r.energy_kwh)?;
-        d.set_item("energy_kwh_per_100km", r.energy_kwh_per_100km)?;
-        let per_part = |a: f64, b: f64| -> PyResult<Bound<'py, PyDict>> {
-            let p = PyDict::new(py);
-            p.set_item("st1_sun", finite(a))?;
-            p.set_item("st2_pinion", finite(b))?;
-            Ok(p)
-        };
-        d.set_item(
-            "damage_per_cycle",
-            per_part(r.sun.damage.worst(), r.pinion.damage.worst())?,
-        )?;
-        d.set_item(
-            "fatigue_life_km",
-            per_part(r.sun.life_km, r.pinion.life_km)?,
-        )?;
-        d.set_item("service_life_km", finite(r.service_life_km))?;
-        d.set_item("limiting_part", &r.limiting_part)?;
-        d.set_item("shifts", r.shift_count)?;
-        d.set_item("runtime_s", r.runtime_s)?;
-        d.set_item("tables_s", r.tables_s)?;
-        d.set_item("fatigue_deviation_sq", r.fatigue_deviation_sq)?;
-        d.set_item("damage_ratio", finite(r.damage_ratio))?;
-        d.set_item("objective_j", r.objective_j)?;
-        d.set_item("evaluations", r.evaluations)?;
-        d.set_item("fallbacks", r.fallbacks)?;
+        let flanks = r.conventions.flanks;
+        let summary = serde_json::json!({
+            "strategy": r.strategy.name(),
+            "cycle": r.cycle,
+            "beta": r.beta,
+            "distance_km": r.distance_km,
+            "energy_kwh": r.energy_kwh,
+            "energy_kwh_per_100km": r.energy_kwh_per_100km,
+            "damage_per_cycle": {
+                "st1_sun": r.sun.damage.accounted(flanks),
+                "st2_pinion": r.pinion.damage.accounted(flanks),
+            },
+            "fatigue_life_km": { "st1_sun": r.sun.life_km, "st2_pinion": r.pinion.life_km },
+            "service_life_km": r.service_life_km,
+            "limiting_part": r.limiting_part,
+            "limiting_mode": r.limiting_mode,
+            "conventions": r.conventions,
+            "static_limits": r.static_limits,
+            "overload_steps": r.overload_steps,
+            "max_overload": r.max_overload,
+            "parts": { "st1_sun": r.sun, "st2_pinion": r.pinion },
+            "shifts": r.shift_count,
+            "runtime_s": r.runtime_s,
+            "tables_s": r.tables_s,
+            "fatigue_deviation_sq": r.fatigue_deviation_sq,
+            "fatigue_term": r.fatigue_term,
+            "damage_ratio": r.damage_ratio,
+            "objective_j": r.objective_j,
+            "evaluations": r.evaluations,
+            "fallbacks": r.fallbacks,
+        });
+        let d = json_value(py, &summary)?.cast_into::<PyDict>()?;
         d.set_item("trajectory", self.trajectory(py)?)?;
         Ok(d)
     }

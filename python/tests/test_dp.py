@@ -170,3 +170,80 @@ def test_dpm_hev_example_runs_and_keeps_its_constraints():
         assert not bad.any()
         assert xn[0, 0] == res.states[k + 1, 0]
         assert cost[0, 0] == res.stage_costs[k]
+
+
+@pytest.mark.parametrize(
+    "constraint, final, forward",
+    [
+        # DPM's `none` (MyInf outside the target) and its `LevelSet`, both value-based (the
+        # interpolated policy needs off-grid controls: Rust models only).
+        ("hard", dp.hard([0.5, 0.5], [1.0, 1.0]), "value"),
+        ("level_set", dp.level_set([0.5, 0.5], [1.0, 1.0]), "value"),
+    ],
+)
+def test_numpy_two_tanks_with_the_dpm_preset_gives_the_rust_preset_cost(constraint, final, forward):
+    problem = dp.Problem(
+        states=[dp.Axis.uniform("x1", 0.0, 1.0, 11), dp.Axis.uniform("x2", 0.0, 1.0, 11)],
+        controls=[dp.Axis.uniform("u1", 0.0, 1.0, 5), dp.Axis.uniform("u2", 0.0, 1.0, 5)],
+        final_constraint=final,
+        infeasibility_penalty=1e4,
+        preset="dpm",
+    )
+    res = dp.solve(two_tanks.two_tanks, problem, horizon=200, x0=[0.0, 0.0], forward=forward)
+    ref = dp.two_tanks_rust(
+        11, 5, 200, two_tanks.TS, constraint, infeasibility_penalty=1e4, forward=forward, preset="dpm"
+    )
+    assert res.status == ref.status
+    assert res.total_cost == ref.total_cost  # to the last digit
+    np.testing.assert_array_equal(res.states, ref.states)
+    np.testing.assert_array_equal(res.controls, ref.controls)
+
+
+def test_level_set_and_terminal_overrides():
+    final = dp.level_set([0.5, 0.5], [1.0, 1.0])
+    axes = dict(
+        states=[dp.Axis.uniform("x1", 0.0, 1.0, 11), dp.Axis.uniform("x2", 0.0, 1.0, 11)],
+        controls=[dp.Axis.uniform("u1", 0.0, 1.0, 5), dp.Axis.uniform("u2", 0.0, 1.0, 5)],
+        final_constraint=final,
+    )
+    ours = dp.solve(two_tanks.two_tanks, dp.Problem(**axes), horizon=50, x0=[0.0, 0.0])
+    dpm_ls = dp.solve(
+        two_tanks.two_tanks,
+        dp.Problem(**axes, level_set_variant="dpm", terminal="grid_table", infeasibility_penalty=1e4),
+        horizon=50, x0=[0.0, 0.0],
+    )
+    assert np.isfinite(ours.total_cost) and np.isfinite(dpm_ls.total_cost)
+    with pytest.raises(lifedrive.errors.InputError, match="level_set_variant"):
+        dp.Problem(**axes, level_set_variant="dynaprog")
+    with pytest.raises(lifedrive.errors.InputError, match="terminal"):
+        dp.Problem(**axes, terminal="somewhere")
+    with pytest.raises(lifedrive.errors.InputError, match="MyInf"):
+        dp.Problem(**axes, preset="dpm")
+    with pytest.raises(lifedrive.errors.InputError, match="forward"):
+        dp.solve(two_tanks.two_tanks, dp.Problem(**axes), horizon=5, x0=[0.0, 0.0], forward="sideways")
+    with pytest.raises(lifedrive.errors.InputError, match="interpolated_policy"):
+        dp.solve(two_tanks.two_tanks, dp.Problem(**axes), horizon=5, x0=[0.0, 0.0],
+                 forward="interpolated_policy")
+    # The Rust reference runs DPM's interpolated policy: a forward pass of its own (on the
+    # full JN1015 it misses the target by interpolation, as DPM's basic method can).
+    interpolated = dp.hev_rust("dpm_preset_hard")
+    value = dp.hev_rust("dpm_preset_hard_value")
+    assert value.status == "solved"
+    assert interpolated.total_cost != value.total_cost
+
+
+@pytest.mark.parametrize("method", [
+    "level_set", "level_set_strict", "dpm_myinf", "hard",
+    "dpm_preset_level_set", "dpm_preset_hard_value",
+])
+def test_numpy_hev_gives_the_rust_hev_example_cost(method):
+    import hev  # python/examples/hev.py
+
+    v, a, g = hev.cycle()
+    n = 161  # up to the second stop: short enough for CI
+    res = dp.solve(hev.hev, hev.problem(method), horizon=n, x0=[0.55],
+                   inputs=[v[:n], a[:n], g[:n]], forward=hev.FORWARD[method])
+    ref = dp.hev_rust(method, stages=n)
+    assert res.status == ref.status
+    assert res.total_cost == pytest.approx(ref.total_cost, rel=1e-9, abs=1e-12)
+    np.testing.assert_allclose(res.states, ref.states, rtol=1e-9, atol=1e-12)

@@ -54,6 +54,46 @@ def test_dp_equals_the_cli_json(study, short_cycle):
         assert traj["battery_power_w"].dtype == np.float64
 
 
+# Every summary key of `speed4e dp --json` but the wall-clock times.
+TIMES = {"runtime_s", "tables_s"}
+
+CONVENTIONS = [
+    {},
+    {"miner": "haibach", "static": "iso-method-b", "flanks": "summed-flanks",
+     "beta_scaling": "per-second", "static_limits": "best-admissible"},
+    {"miner": "original", "flanks": "worse-flank", "static_limits": "ignore"},
+]
+
+
+def flags(settings):
+    out = []
+    for k, v in settings.items():
+        out += ["--" + k.replace("_", "-"), v]
+    return out
+
+
+@pytest.mark.parametrize("settings", CONVENTIONS, ids=["default", "haibach-b-summed", "original-worse"])
+def test_conventions_equal_the_cli_json(study, short_cycle, settings):
+    root, _ = study
+    s = ems.Ems.load(root / "maps" / "speed4e", **settings)
+    r = s.dp(s.stage_tables(cycles.load(short_cycle)), ems.paper_beta(14))
+    want = cli(root, "dp", "--json", "--p", "14", "--cycle", str(short_cycle), *flags(settings))
+    got = r.to_dict()
+    for k in set(want) - TIMES:
+        assert got[k] == want[k], k
+    assert got["conventions"] == s.settings["conventions"]
+    assert set(got["parts"]["st1_sun"]) >= {"pitting", "bending", "limiting_mode"}
+
+
+def test_bad_convention_names_the_flag(maps_dir):
+    with pytest.raises(lifedrive.errors.InputError, match="`miner` is \"palmgren\""):
+        ems.Ems.load(maps_dir, miner="palmgren")
+    with pytest.raises(lifedrive.errors.InputError, match="static_limits"):
+        ems.Ems.load(maps_dir, static_limits="sometimes")
+    with pytest.raises(ValueError, match="em1_step_nm"):
+        ems.Ems.load(maps_dir, em1_step_nm=0.0)
+
+
 def test_dp_sweep_equals_single_solves(study, short_cycle):
     _, s = study
     tables = s.stage_tables(cycles.load(short_cycle))
