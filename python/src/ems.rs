@@ -152,6 +152,8 @@ fn settings(
                 ("ignore", StaticLimits::Ignore),
             ],
         )?,
+        // The engine's thread count: all cores, as the CLI's default.
+        ..EmsSettings::default()
     };
     s.validate().map_err(errors::ems)?;
     Ok(s)
