@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use lifedrive_powertrain::{DriveCycle, Speed4e};
 
-use crate::{Ems, EmsError, EmsResult, Weights};
+use crate::{Ems, EmsError, EmsResult, OperatingTables, StageTables, Weights};
 
 /// What the calibration aims at (the paper's figures at `beta_1`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -147,6 +147,42 @@ pub fn dp_on(ems: &Ems, cycle: &DriveCycle, weights: &Weights) -> Result<EmsResu
     ems.dp(&tables, weights)
 }
 
+/// The DP runs of a search over knobs: the operating points of the last mass are kept, so a
+/// run that moves only face widths evaluates no map ([`Ems::assess`]).
+pub(crate) struct KnobRuns<'a> {
+    ems: &'a Ems,
+    cycle: &'a DriveCycle,
+    points: Option<OperatingTables>,
+}
+
+impl<'a> KnobRuns<'a> {
+    pub(crate) fn new(ems: &'a Ems, cycle: &'a DriveCycle) -> Self {
+        Self {
+            ems,
+            cycle,
+            points: None,
+        }
+    }
+
+    /// The problem with `knobs` and its stage tables.
+    pub(crate) fn tables(&mut self, knobs: &Knobs) -> Result<(Ems, StageTables), EmsError> {
+        let ems = with_knobs(self.ems, knobs)?;
+        let points = match self.points.take() {
+            Some(p) if p.powertrain() == ems.powertrain() => p,
+            _ => ems.operating_tables(self.cycle)?,
+        };
+        let tables = ems.assess(&points);
+        self.points = Some(points);
+        Ok((ems, tables?))
+    }
+
+    /// The DP optimum with `knobs` at `weights`.
+    fn dp(&mut self, knobs: &Knobs, weights: &Weights) -> Result<EmsResult, EmsError> {
+        let (ems, tables) = self.tables(knobs)?;
+        ems.dp(&tables, weights)
+    }
+}
+
 /// Calibrates the three knobs of `ems` on `cycle` (the paper's WLTC class 3b), starting from
 /// its current values, in the order mass, sun face width, pinion face width, each by a
 /// bracketing search (regula falsi in log-log, Illinois-weighted) within its bracket; rounds repeat until no knob needs to move (at most 4).
@@ -168,6 +204,18 @@ pub fn calibrate(
     targets: &CalibrationTargets,
     brackets: &Brackets,
 ) -> Result<CalibrationReport, EmsError> {
+    calibrate_with(&mut KnobRuns::new(ems, cycle), weights, targets, brackets)
+}
+
+/// [`calibrate`] with the runs' operating points kept in `runs` (for a caller that goes on
+/// with the calibrated knobs).
+pub(crate) fn calibrate_with(
+    runs: &mut KnobRuns<'_>,
+    weights: &Weights,
+    targets: &CalibrationTargets,
+    brackets: &Brackets,
+) -> Result<CalibrationReport, EmsError> {
+    let ems = runs.ems;
     let weights = Weights {
         beta: targets.beta,
         ..*weights
@@ -203,7 +251,7 @@ pub fn calibrate(
                 let all = match seen.iter().find(|(s, _)| *s == k) {
                     Some((_, all)) => *all,
                     None => {
-                        let r = dp_on(&with_knobs(ems, &k)?, cycle, &weights)?;
+                        let r = runs.dp(&k, &weights)?;
                         let all = [response(&r, 0), response(&r, 1), response(&r, 2)];
                         seen.push((k, all));
                         history.push(CalibrationStep {
@@ -283,7 +331,7 @@ pub fn calibrate(
             break;
         }
     }
-    let result = dp_on(&with_knobs(ems, &knobs)?, cycle, &weights)?;
+    let result = runs.dp(&knobs, &weights)?;
     Ok(CalibrationReport {
         knobs,
         result,

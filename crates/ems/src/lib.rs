@@ -46,7 +46,7 @@ pub use settings::{
 
 /// The fatigue crate's conventions and failure modes, as the settings and results name them.
 pub use lifedrive_fatigue::{FailureMode, MinerRule, StaticConvention};
-pub use tables::{ControlLayout, Entry, Stage, StageTables};
+pub use tables::{ControlLayout, Entry, OperatingTables, Stage, StageTables};
 pub use trips::{
     TrainedSpeed, TripSet, fit_speed_predictor, speed_forecast_rmse, step_speeds, trip_speeds,
     trip_split,

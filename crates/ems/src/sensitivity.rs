@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use lifedrive_fatigue::{MinerRule, StaticConvention};
 use lifedrive_powertrain::DriveCycle;
 
-use crate::calibration::{Brackets, CalibrationTargets, Knobs, calibrate, knobs_of, with_knobs};
+use crate::calibration::{Brackets, CalibrationTargets, KnobRuns, Knobs, calibrate_with, knobs_of};
 use crate::settings::{Conventions, FlankAccounting, MpcOptions, Weights, paper_betas};
 use crate::{Ems, EmsError, EmsResult};
 
@@ -195,8 +195,9 @@ pub fn sensitivity_set(
         "st1_sun.face_width_mm",
         "st2_pinion.face_width_mm",
     ];
+    let mut knob_runs = KnobRuns::new(&base, cycle);
     let (knobs, misses, runs) =
-        match calibrate(&base, cycle, &options.weights, targets, &options.brackets) {
+        match calibrate_with(&mut knob_runs, &options.weights, targets, &options.brackets) {
             Ok(report) => {
                 let misses = report
                     .clamped
@@ -219,8 +220,7 @@ pub fn sensitivity_set(
             }
             Err(e) => return Err(e),
         };
-    let calibrated = with_knobs(&base, &knobs)?;
-    let tables = calibrated.stage_tables(cycle)?;
+    let (calibrated, tables) = knob_runs.tables(&knobs)?;
     let betas = paper_betas();
     let sweep = calibrated.dp_sweep(&tables, &betas, &options.weights)?;
     let b1 = &sweep[1];

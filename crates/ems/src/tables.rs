@@ -19,8 +19,12 @@
 use lifedrive_fatigue::{FailureMode, GearPart, StepDamage};
 use lifedrive_powertrain::{Infeasible, Speed4e, Speed4eAtSpeed, St2Gear, WheelRequest};
 
+use std::time::Instant;
+
+use lifedrive_powertrain::DriveCycle;
+
 use crate::settings::{BetaScaling, EmsSettings, FlankAccounting, StaticLimits};
-use crate::{EmsError, Shortfall};
+use crate::{Ems, EmsError, Shortfall};
 
 /// One (stage, control) of the tables: what the optimisers need, nothing more.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -186,6 +190,10 @@ pub struct Stage {
     pub request: WheelRequest,
     /// EM2's rotor kinetic energy `0.5 J w^2` in each ST2 position (0 neutral), J.
     pub em2_kinetic_j: [f64; 3],
+    /// Machine speeds of the stage's feasible controls, rad/s: EM1's (the same for every
+    /// control), then EM2's in first and second gear (0 where no control of the gear is
+    /// feasible; EM2 stands in neutral).
+    pub machine_speeds_rad_s: [f64; 3],
     /// One entry per control (see the module docs for the order).
     pub entries: Vec<Entry>,
     /// The static limits that made a control on the stage's Pareto front (energy, fatigue term)
@@ -269,6 +277,104 @@ impl StageTables {
     /// Operating points evaluated to build them.
     pub fn operating_points(&self) -> u64 {
         self.operating_points
+    }
+}
+
+/// Stage tables before the gear parts are assessed: every control's operating point and
+/// battery energy, with the static limits not applied ([`Ems::operating_tables`]).
+///
+/// They depend on the powertrain, the EM1 grid step and the cycle only, so one build serves
+/// every set of gear parts, fatigue conventions and static-limit settings
+/// ([`Ems::assess`]): the calibration's face-width searches and the sensitivity study use this
+/// to evaluate no map twice.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OperatingTables {
+    tables: StageTables,
+    powertrain: Speed4e,
+    em1_step_nm: f64,
+}
+
+impl OperatingTables {
+    /// The powertrain they were built for.
+    pub fn powertrain(&self) -> &Speed4e {
+        &self.powertrain
+    }
+
+    /// The cycle's name.
+    pub fn cycle_name(&self) -> &str {
+        &self.tables.cycle_name
+    }
+
+    /// Number of stages.
+    pub fn len(&self) -> usize {
+        self.tables.len()
+    }
+
+    /// Whether there are no stages (never, for a validated cycle).
+    pub fn is_empty(&self) -> bool {
+        self.tables.is_empty()
+    }
+}
+
+impl Ems {
+    /// The operating points of every (stage, control) of `cycle`, for [`Ems::assess`] with any
+    /// gear parts and fatigue settings.
+    ///
+    /// # Errors
+    /// As [`Ems::stage_tables`], except static-limit shortfalls (they depend on the parts).
+    pub fn operating_tables(&self, cycle: &DriveCycle) -> Result<OperatingTables, EmsError> {
+        let raw = self.with_settings(EmsSettings {
+            static_limits: StaticLimits::Ignore,
+            ..self.settings().clone()
+        })?;
+        Ok(OperatingTables {
+            tables: raw.stage_tables(cycle)?,
+            powertrain: self.powertrain().clone(),
+            em1_step_nm: self.settings().em1_step_nm,
+        })
+    }
+
+    /// The stage tables of this problem from operating tables: the same as
+    /// [`Ems::stage_tables`] on their cycle, bit for bit, without evaluating a map.
+    ///
+    /// # Errors
+    /// [`EmsError::Setting`] when `points` were built for another powertrain or EM1 grid step;
+    /// [`EmsError::Unfollowable`] naming the first step no control passes the static limits of.
+    pub fn assess(&self, points: &OperatingTables) -> Result<StageTables, EmsError> {
+        if points.powertrain != *self.powertrain() {
+            return Err(crate::error::setting(
+                "operating tables",
+                format!(
+                    "built for another powertrain (cycle `{}`)",
+                    points.cycle_name()
+                ),
+                "tables built by `operating_tables` of a problem with this powertrain",
+            ));
+        }
+        let step = self.settings().em1_step_nm;
+        if points.em1_step_nm.to_bits() != step.to_bits() {
+            return Err(crate::error::setting(
+                "em1_step_nm",
+                step,
+                format!("the operating tables' {} N m", points.em1_step_nm),
+            ));
+        }
+        let started = Instant::now();
+        let mut builder = self.builder()?;
+        let mut tables = points.tables.clone();
+        for stage in &mut tables.stages {
+            if let Some(shortfall) = builder.assess(stage) {
+                return Err(EmsError::Unfollowable {
+                    step: stage.step,
+                    time_s: stage.time_s,
+                    dt_s: stage.dt_s,
+                    shortfall,
+                });
+            }
+        }
+        tables.build_s = started.elapsed().as_secs_f64();
+        tables.operating_points = 0;
+        Ok(tables)
     }
 }
 
@@ -386,38 +492,22 @@ impl<'a> StageBuilder<'a> {
             .slice
             .em1_torque_for_wheel_torque(torque + self.slice.neutral_drag_torque_nm());
         let neutral_torque = closing.max(t_min);
-        let (sun, pinion, slice) = (self.sun, self.pinion, &self.slice);
-        let (sun_root, pinion_root) = (self.sun_root, self.pinion_root);
-        let flanks = self.flanks;
-        let scale = self.beta_scaling.factor(dt_s);
-        let check = self.limits != StaticLimits::Ignore;
+        let slice = &self.slice;
+        let speeds = &mut out.machine_speeds_rad_s;
+        *speeds = [0.0; 3];
         let mut eval = |c: usize, t: f64, gear: St2Gear, entries: &mut [Entry]| match slice
             .operating_point(torque, t, gear)
         {
             Ok(p) => {
-                let (t1, w1) = (p.em1.torque_nm, p.em1.speed_rad_s);
-                let (t2, w2) = (p.em2.torque_nm, p.em2.speed_rad_s);
-                let sd = sun.increment(t1, w1, dt_s);
-                let pd = pinion.increment(t2, w2, dt_s);
-                let bending = |s: Option<&StepDamage>, t: f64, w: f64| {
-                    s.map_or(0.0, |s| s.increment(t, w, dt_s))
-                };
-                let over_limits = if check {
-                    over_bits(sun, sun_root, t1, pinion, pinion_root, t2)
-                } else {
-                    0
-                };
+                speeds[0] = p.em1.speed_rad_s;
+                if gear != St2Gear::Neutral {
+                    speeds[usize::from(gear.index())] = p.em2.speed_rad_s;
+                }
                 entries[c] = Entry {
-                    em1_torque_nm: t,
+                    em1_torque_nm: p.em1.torque_nm,
                     energy_j: p.battery_power_w() * dt_s,
-                    sun_damage: sd,
-                    pinion_damage: pd,
-                    em2_torque_nm: t2,
-                    sun_bending: bending(sun_root, t1, w1),
-                    pinion_bending: bending(pinion_root, t2, w2),
-                    fatigue_sq: scale * flanks.step_term(sd, t1, pd, t2),
-                    over_limits,
-                    pareto: false,
+                    em2_torque_nm: p.em2.torque_nm,
+                    ..Entry::INFEASIBLE
                 };
                 feasible += 1;
             }
@@ -448,25 +538,8 @@ impl<'a> StageBuilder<'a> {
             points += j as u64;
         }
         self.operating_points += points;
-        out.limit_bound = 0;
-        out.overload = 0.0;
-        if feasible > 0 && check && out.entries.iter().any(|e| e.over_limits != 0) {
-            // Which limits cut the stage's front: a control some weight might have chosen.
-            mark_pareto(&mut out.entries, n, &mut self.scratch);
-            out.limit_bound = 0;
-            for e in out.entries.iter_mut() {
-                if e.pareto {
-                    out.limit_bound |= e.over_limits;
-                }
-                e.pareto = false;
-            }
-            if let Some(shortfall) = self.apply_limits(out) {
-                return Ok(Some(shortfall));
-            }
-        }
         if feasible > 0 {
-            mark_pareto(&mut out.entries, n, &mut self.scratch);
-            return Ok(None);
+            return Ok(self.assess(out));
         }
         if battery_min_w < f64::INFINITY {
             let available_w = self.model.battery().max_discharge_power_w;
@@ -477,6 +550,68 @@ impl<'a> StageBuilder<'a> {
             }));
         }
         Ok(Some(self.torque_shortfall(request)?))
+    }
+
+    /// The fatigue half of [`StageBuilder::fill`], for a stage whose feasible entries hold
+    /// their operating points (torques, energy) and whose machine speeds are set: the damage
+    /// increments and fatigue term of every feasible control, the static limits and the Pareto
+    /// marks. It depends on the gear parts and the fatigue conventions only, so a stage filled
+    /// for other parts is re-assessed for these without evaluating a map again
+    /// ([`StageTables::reassessed`]). Returns the static-limit shortfall of a stage left with no
+    /// admissible control.
+    pub(crate) fn assess(&mut self, out: &mut Stage) -> Option<Shortfall> {
+        let n = self.layout.grid_len();
+        let dt_s = out.dt_s;
+        let (sun, pinion) = (self.sun, self.pinion);
+        let (sun_root, pinion_root) = (self.sun_root, self.pinion_root);
+        let flanks = self.flanks;
+        let scale = self.beta_scaling.factor(dt_s);
+        let check = self.limits != StaticLimits::Ignore;
+        let w1 = out.machine_speeds_rad_s[0];
+        let bending =
+            |s: Option<&StepDamage>, t: f64, w: f64| s.map_or(0.0, |s| s.increment(t, w, dt_s));
+        for (c, e) in out.entries.iter_mut().enumerate() {
+            if !e.is_feasible() {
+                continue;
+            }
+            // EM2 stands in neutral (index 0 is EM1's speed).
+            let w2 = match self.layout.gear_index(c) {
+                0 => 0.0,
+                g => out.machine_speeds_rad_s[g],
+            };
+            let (t1, t2) = (e.em1_torque_nm, e.em2_torque_nm);
+            let sd = sun.increment(t1, w1, dt_s);
+            let pd = pinion.increment(t2, w2, dt_s);
+            e.sun_damage = sd;
+            e.pinion_damage = pd;
+            e.sun_bending = bending(sun_root, t1, w1);
+            e.pinion_bending = bending(pinion_root, t2, w2);
+            e.fatigue_sq = scale * flanks.step_term(sd, t1, pd, t2);
+            e.over_limits = if check {
+                over_bits(sun, sun_root, t1, pinion, pinion_root, t2)
+            } else {
+                0
+            };
+            e.pareto = false;
+        }
+        out.limit_bound = 0;
+        out.overload = 0.0;
+        if check && out.entries.iter().any(|e| e.over_limits != 0) {
+            // Which limits cut the stage's front: a control some weight might have chosen.
+            mark_pareto(&mut out.entries, n, &mut self.scratch);
+            out.limit_bound = 0;
+            for e in out.entries.iter_mut() {
+                if e.pareto {
+                    out.limit_bound |= e.over_limits;
+                }
+                e.pareto = false;
+            }
+            if let Some(shortfall) = self.apply_limits(out) {
+                return Some(shortfall);
+            }
+        }
+        mark_pareto(&mut out.entries, n, &mut self.scratch);
+        None
     }
 
     /// Makes the controls past a static limit infeasible. If

@@ -424,3 +424,69 @@ fn recalibration_under_each_set_hits_its_targets_or_names_the_reason() {
         );
     }
 }
+
+/// The stage tables with their build bookkeeping cleared, for comparing how they were made.
+fn contents(t: &lifedrive_ems::StageTables) -> Vec<lifedrive_ems::Stage> {
+    t.stages().to_vec()
+}
+
+#[test]
+fn reassessed_operating_tables_equal_tables_built_afresh() {
+    // One map evaluation serves other face widths, conventions and limit settings, bit for bit.
+    let base = narrow_pinion(StaticLimits::Ignore);
+    let points = base.operating_tables(&launch()).unwrap();
+    let mut compared = 0;
+    for limits in [
+        StaticLimits::Ignore,
+        StaticLimits::Enforce,
+        StaticLimits::BestAdmissible,
+    ] {
+        for (miner, flanks) in [
+            (MinerRule::Elementary, FlankAccounting::WorseFlankLife),
+            (MinerRule::Original, FlankAccounting::SummedFlanks),
+        ] {
+            for (sun, pinion) in [(11.177, 2.0), (3.0, 1.0), (11.177, 6.187)] {
+                let conventions = Conventions {
+                    miner,
+                    flanks,
+                    ..Conventions::default()
+                };
+                let e = with_knobs(
+                    &with(conventions, limits),
+                    &Knobs {
+                        mass_kg: 2100.0,
+                        sun_face_width_mm: sun,
+                        pinion_face_width_mm: pinion,
+                    },
+                )
+                .unwrap();
+                match (e.stage_tables(&launch()), e.assess(&points)) {
+                    (Ok(fresh), Ok(again)) => {
+                        assert_eq!(
+                            contents(&fresh),
+                            contents(&again),
+                            "{limits:?} {sun} {pinion}"
+                        );
+                        assert_eq!(again.layout(), fresh.layout());
+                        compared += 1;
+                    }
+                    (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
+                    (a, b) => panic!("built afresh: {a:?}; reassessed: {b:?}"),
+                }
+            }
+        }
+    }
+    assert!(compared >= 12, "{compared}");
+    // Operating tables of another mass are refused, not silently reused.
+    let heavier = with_knobs(
+        &base,
+        &Knobs {
+            mass_kg: 2300.0,
+            sun_face_width_mm: 11.177,
+            pinion_face_width_mm: 2.0,
+        },
+    )
+    .unwrap();
+    let err = heavier.assess(&points).unwrap_err().to_string();
+    assert!(err.contains("another powertrain"), "{err}");
+}
