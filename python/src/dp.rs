@@ -897,15 +897,15 @@ impl PyDpResult {
         memory_bytes: u64,
     ) -> Self {
         let (status, status_stage) = status_parts(t.status());
-        let first = t.first_stage();
         let stages = t.stages();
         let mut states = Vec::new();
         let mut controls = Vec::new();
-        for k in first..=first + stages {
-            states.extend_from_slice(t.state(k));
+        // Index 0 of the accessors is the first simulated stage.
+        for k in 0..=stages {
+            states.extend_from_slice(t.state(k).unwrap_or_default());
         }
-        for k in first..first + stages {
-            controls.extend_from_slice(t.control(k));
+        for k in 0..stages {
+            controls.extend_from_slice(t.control(k).unwrap_or_default());
         }
         Self {
             status,

@@ -5,7 +5,7 @@
 //! Shows the engine outside lifedrive's own powertrain: the (stage, control) split, per-stage
 //! control bounds, a categorical state with switching cost, named signals, and a comparison of
 //! final-constraint methods. Run with
-//! `cargo run --release -p lifedrive-dp --example hev_soc`.
+//! `cargo run --release -p lifedrive-dp-examples --example hev_soc`.
 
 use std::error::Error;
 

@@ -2,7 +2,7 @@
 //! control grid over 200 stages (229 million evaluations per solve): the level-set method
 //! against the penalty methods, with the analytic optimum 2 ln 2.
 //!
-//! Run with `cargo run --release -p lifedrive-dp --example two_tank`.
+//! Run with `cargo run --release -p lifedrive-dp-examples --example two_tank`.
 
 use std::error::Error;
 use std::time::Instant;
@@ -99,7 +99,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         let seconds = start.elapsed().as_secs_f64();
         let evaluations = sol.report().evaluations;
         let t = sol.simulate(&[0.0, 0.0], mode)?;
-        let last = t.state(t.stages());
+        let last = t.final_state().unwrap_or(&[f64::NAN, f64::NAN]);
         // DPM reports the sum of the stage costs (its gN is only a device of the level set).
         let cost = t.stage_costs().iter().fold(0.0, |a, c| a + c);
         println!(

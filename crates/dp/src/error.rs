@@ -224,4 +224,24 @@ pub enum DpError {
         /// The setting responsible.
         why: &'static str,
     },
+    /// The boundary-line method was asked of a problem without exactly one continuous state.
+    #[error(
+        "the boundary-line method needs exactly one state axis, continuous (DPM's `Line` is for \
+         one state); the problem has {states} state axes, {continuous} of them continuous: use \
+         FinalConstraint::LevelSet for more"
+    )]
+    BoundaryLineStates {
+        /// State axes of the problem.
+        states: usize,
+        /// Continuous ones among them.
+        continuous: usize,
+    },
+    /// A state axis index beyond the problem's state axes.
+    #[error("state axis {axis} does not exist: the problem has {axes} state axes")]
+    AxisOutOfRange {
+        /// Requested axis index.
+        axis: usize,
+        /// State axes of the problem.
+        axes: usize,
+    },
 }

@@ -16,6 +16,7 @@ mod axis;
 pub mod benchmarks;
 mod error;
 mod grid;
+mod line;
 mod model;
 mod policy;
 mod problem;
@@ -24,10 +25,11 @@ mod solver;
 
 pub use axis::{Axis, AxisKind};
 pub use error::DpError;
+pub use line::LinePoint;
 pub use model::{Model, NoObserver, NoTerminalCost, Observer, Progress, TerminalCost};
 pub use problem::{
-    FinalConstraint, Infeasibility, InfiniteCorners, LevelSetVariant, MemoryEstimate, Problem,
-    Settings, Storage, TargetBox, TerminalEval,
+    BoundaryLine, FinalConstraint, Infeasibility, InfiniteCorners, LevelSetVariant, LineGrid,
+    LineMethod, MemoryEstimate, Problem, Settings, Storage, TargetBox, TerminalEval,
 };
 pub use solution::{FirstStep, ForwardMode, Solution, Status, Trajectory, ValueTable};
 pub use solver::{SolveReport, Solver};

@@ -77,8 +77,33 @@ pub trait Model: Sync {
         &[]
     }
 
+    /// One step of a forward simulation at its chosen `(x, u)`: [`Model::step`] and
+    /// [`Model::record`] in one call, so that what the step computes on the way (a battery
+    /// current, an operating point) reaches the signals without being computed twice.
+    ///
+    /// The default calls `step`, then `record` if the step is feasible. A model whose signals
+    /// need the step's intermediate values overrides it (and keeps `step`, which the backward
+    /// pass calls alone in its hot loop). The engine calls it once per simulated stage; the
+    /// signals of a stage that turns out infeasible (a next state off the grid) are discarded.
+    #[allow(clippy::too_many_arguments)]
+    fn step_and_record(
+        &self,
+        stage: usize,
+        x: &[f64],
+        u: &[f64],
+        input: &Self::Input,
+        data: &Self::StageData,
+        x_next: &mut [f64],
+        signals: &mut [f64],
+    ) -> Option<f64> {
+        let cost = self.step(stage, x, u, input, data, x_next)?;
+        self.record(stage, x, u, input, data, signals);
+        Some(cost)
+    }
+
     /// Writes the named signals (one per [`Model::signal_names`]) for the chosen `(x, u)` of a
-    /// forward simulation: cost components, operating points, anything worth plotting.
+    /// forward simulation: cost components, operating points, anything worth plotting. Called
+    /// by the default [`Model::step_and_record`].
     fn record(
         &self,
         stage: usize,

@@ -131,7 +131,8 @@ pub struct Settings {
     /// How far (in state units, default `1e-9`) a final state may lie outside a hard or
     /// level-set target and still count as inside: the one tolerance of the backward pass's
     /// [`FinalConstraint::Hard`] terminal cost and of the forward passes' final status
-    /// ([`Status::TargetMissed`](crate::Status::TargetMissed)).
+    /// ([`Status::TargetMissed`](crate::Status::TargetMissed)). The boundary-line method uses
+    /// the larger of this and its line tolerance ([`Problem::target_tolerance`]).
     pub target_tolerance: f64,
 }
 
@@ -281,6 +282,130 @@ impl TargetBox {
     }
 }
 
+/// How the boundary-line method finds its lines (Sundström, Ambühl & Guzzella 2010).
+///
+/// Both walk backwards from the target's bounds: the lower line at stage `k` is the lowest state
+/// from which the lower line of stage `k + 1` can still be reached, the upper line the highest
+/// state from which the upper one can. Both assume that the next state grows with the state
+/// (a state of charge, a tank level).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum LineMethod {
+    /// DPM's: for every grid control, the state `x_k` with `f(x_k, u) = x_{k+1}` by the
+    /// fixed-point iteration `x <- x + (x_{k+1} - f(x, u))`, started at `x_{k+1}` and stopped when
+    /// the residual is below `tolerance` or after `max_iterations` updates; the lower line is the
+    /// minimum over the controls, the upper the maximum (first control on ties). The iteration
+    /// converges where `f` moves with a slope near one in `x`; where it does not, DPM keeps the
+    /// last iterate, and so does this engine (counted in
+    /// [`SolveReport::line_unconverged`](crate::SolveReport::line_unconverged)).
+    InvertedModel {
+        /// Largest residual `|f(x_k, u) - x_{k+1}|` accepted (DPM's `Tol`, 1e-8).
+        tolerance: f64,
+        /// Most fixed-point updates per control (DPM's `Iter`, 5).
+        max_iterations: usize,
+    },
+    /// From the model's own reachability, with no inversion: bisection on the stage's state
+    /// range for the lowest (highest) state from which some grid control reaches the next lower
+    /// (upper) line, to `tolerance` in state units or after `max_iterations` halvings. Needs
+    /// only that reachability is monotone in the state; every bisection step evaluates every
+    /// control once.
+    Reachability {
+        /// Width of the final bracket, in state units.
+        tolerance: f64,
+        /// Most halvings per line and stage.
+        max_iterations: usize,
+    },
+}
+
+/// Where the state grid of each stage lies under the boundary-line method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum LineGrid {
+    /// The model's grid (DPM's `FixedGrid = 1`): nodes outside the lines are infeasible, and
+    /// the cost-to-go between a line and the first node inside is interpolated towards the
+    /// line's cost.
+    Fixed,
+    /// The grid of stage `k` spans the lines of stage `k` with the axis' points (DPM's
+    /// `FixedGrid = 0`, its default): every node lies between the lines, the outer ones on them.
+    /// A side whose line lies outside the model's bounds keeps the model's bound.
+    Moving,
+}
+
+/// The boundary-line method (Sundström, Ambühl & Guzzella 2010; DPM's `Line`) for one
+/// continuous state with final-state bounds: the lowest and highest states from which the
+/// target's bounds can still be reached are computed per stage with their costs before each
+/// stage is minimised, states outside them are infeasible, and the cost-to-go next to a line is
+/// interpolated towards the line's cost rather than blended with an infeasible node. The lines
+/// and costs are [`Solution::boundary_line`](crate::Solution::boundary_line).
+///
+/// Only for problems with exactly one state axis, continuous
+/// ([`DpError::BoundaryLineStates`] otherwise).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BoundaryLine {
+    /// The final-state bounds (a side at `±inf` has no line).
+    pub target: TargetBox,
+    /// How the lines are computed.
+    pub lines: LineMethod,
+    /// Fixed or moving state grid.
+    pub grid: LineGrid,
+}
+
+impl BoundaryLine {
+    /// DPM's options of `hev_main.m`: lines from the inverted model (`Iter = 5`, `Tol = 1e-8`)
+    /// and a moving grid (`FixedGrid = 0`).
+    pub fn dpm(target: TargetBox) -> Self {
+        Self {
+            target,
+            lines: LineMethod::InvertedModel {
+                tolerance: 1e-8,
+                max_iterations: 5,
+            },
+            grid: LineGrid::Moving,
+        }
+    }
+
+    /// The line tolerance and the iteration cap of either method.
+    pub(crate) fn tolerance_and_cap(&self) -> (f64, usize) {
+        match self.lines {
+            LineMethod::InvertedModel {
+                tolerance,
+                max_iterations,
+            }
+            | LineMethod::Reachability {
+                tolerance,
+                max_iterations,
+            } => (tolerance, max_iterations),
+        }
+    }
+
+    fn validate(&self, states: &[Axis]) -> Result<(), DpError> {
+        let continuous = states.iter().filter(|a| !a.is_categorical()).count();
+        if states.len() != 1 || continuous != 1 {
+            return Err(DpError::BoundaryLineStates {
+                states: states.len(),
+                continuous,
+            });
+        }
+        self.target.validate(1, "final constraint")?;
+        let (tolerance, max_iterations) = self.tolerance_and_cap();
+        if !(tolerance.is_finite() && tolerance > 0.0) {
+            return Err(DpError::Setting {
+                field: "boundary line tolerance".to_owned(),
+                value: tolerance.to_string(),
+                reason: "must be finite and positive",
+            });
+        }
+        if max_iterations == 0 {
+            return Err(DpError::Setting {
+                field: "boundary line max_iterations".to_owned(),
+                value: "0".to_owned(),
+                reason: "must be at least 1",
+            });
+        }
+        Ok(())
+    }
+}
+
 /// How the final state is constrained (in addition to the terminal cost of the solve).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[non_exhaustive]
@@ -303,12 +428,18 @@ pub enum FinalConstraint {
     /// target can still be reached, controls are restricted to those that keep it reachable, and
     /// the cost-to-go is never blended with a penalty.
     LevelSet(TargetBox),
+    /// The boundary-line method (DPM's `Line`, one continuous state only): the target is
+    /// enforced by lines per stage, see [`BoundaryLine`]. Final states outside the target cost
+    /// infinity (or the finite penalty), as with [`FinalConstraint::Hard`].
+    BoundaryLine(BoundaryLine),
 }
 
 impl FinalConstraint {
-    pub(crate) fn validate(&self, n_states: usize) -> Result<(), DpError> {
+    pub(crate) fn validate(&self, states: &[Axis]) -> Result<(), DpError> {
+        let n_states = states.len();
         match self {
             Self::None => Ok(()),
+            Self::BoundaryLine(b) => b.validate(states),
             Self::Hard(t) => t.validate(n_states, "final constraint"),
             Self::LevelSet(t) => t.validate(n_states, "final constraint"),
             Self::Penalty { target, weights } => {
@@ -339,6 +470,14 @@ impl FinalConstraint {
             Self::None => None,
             Self::Hard(t) | Self::LevelSet(t) => Some(t),
             Self::Penalty { target, .. } => Some(target),
+            Self::BoundaryLine(b) => Some(&b.target),
+        }
+    }
+
+    pub(crate) fn boundary_line(&self) -> Option<&BoundaryLine> {
+        match self {
+            Self::BoundaryLine(b) => Some(b),
+            _ => None,
         }
     }
 
@@ -481,7 +620,7 @@ impl Problem {
     /// [`DpError::DimensionMismatch`] if the target's length is not the number of state axes,
     /// [`DpError::Setting`] for NaN or reversed bounds or bad weights.
     pub fn with_final_constraint(mut self, constraint: FinalConstraint) -> Result<Self, DpError> {
-        constraint.validate(self.states.len())?;
+        constraint.validate(&self.states)?;
         self.constraint = constraint;
         Ok(self)
     }
@@ -514,6 +653,18 @@ impl Problem {
     /// The settings.
     pub fn settings(&self) -> &Settings {
         &self.settings
+    }
+
+    /// The tolerance of the final target, in the backward pass and in the final status:
+    /// [`Settings::target_tolerance`], or the line tolerance of a
+    /// [`FinalConstraint::BoundaryLine`] if that is larger (a state that follows a line within
+    /// its tolerance must be able to end on the target).
+    pub fn target_tolerance(&self) -> f64 {
+        let tol = self.settings.target_tolerance;
+        match self.constraint.boundary_line() {
+            Some(b) => tol.max(b.tolerance_and_cap().0),
+            None => tol,
+        }
     }
 
     /// Number of state grid nodes, `∏ N_x`.
@@ -567,7 +718,13 @@ impl Problem {
         let stage_scratch = nodes * (4 + f + 1);
         let chunks = nodes.div_ceil(self.settings.chunk_nodes.max(1) as u64);
         let chunk_scratch = chunks * (nx * 4 + nu + 8) * f;
-        let scratch_bytes = grids + control_table + stage_scratch + chunk_scratch;
+        // Two line points per stage (state, cost, control, flags) and the first nodes inside.
+        let lines = if self.constraint.boundary_line().is_some() {
+            stages.saturating_add(1).saturating_mul(2 * (3 * f + 8 + 8))
+        } else {
+            0
+        };
+        let scratch_bytes = grids + control_table + stage_scratch + chunk_scratch + lines;
         let total_bytes = value_bytes
             .saturating_add(level_bytes)
             .saturating_add(policy_bytes)

@@ -3,12 +3,13 @@
 use serde::{Deserialize, Serialize};
 
 use crate::grid::{self, AxisLoc, Cell, Located};
+use crate::line::Corner;
 use crate::policy::NONE;
 use crate::solver::{
     self, Best, NextTables, NextValue, StageEnv, StageRun, build_controls, nan_error, prepare_all,
     target_level,
 };
-use crate::{Axis, DpError, FinalConstraint, Model, SolveReport, Solver, TerminalCost};
+use crate::{Axis, DpError, FinalConstraint, LinePoint, Model, SolveReport, Solver, TerminalCost};
 
 /// How a forward simulation chooses its controls.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -31,8 +32,14 @@ pub enum ForwardMode {
     /// the corner of largest weight (the nearest node of the cell). A corner node without a
     /// feasible control takes the first control in finite-penalty mode (DPM's first minimum
     /// over controls all cut at `MyInf`) and is left out, with the other weights renormalised,
-    /// with true infinity. [`Trajectory::control_index`] is `None` for such stages. The cost
-    /// is the sum of the stage costs along this simulation, as DPM reports it.
+    /// with true infinity. [`Trajectory::control_index`] is `None` for such stages. Where the
+    /// model rules the interpolated control out at the actual state (a control between two
+    /// feasible ones need not be feasible: a torque limit, an engine that decouples only at
+    /// one end), the control of the corner of largest weight is applied instead, with its
+    /// index (DPM would apply the infeasible one). With [`FinalConstraint::BoundaryLine`], a
+    /// state beyond a line takes the line's control, and one between a line and the first
+    /// node inside blends the line's control with the node's. The cost is the sum of the stage
+    /// costs along this simulation, as DPM reports it.
     InterpolatedPolicy,
 }
 
@@ -151,18 +158,19 @@ impl Trajectory {
         self.final_level
     }
 
-    /// State `k` (`0..=stages()`).
-    pub fn state(&self, k: usize) -> &[f64] {
-        self.states
-            .get(k * self.nx..(k + 1) * self.nx)
-            .unwrap_or(&[])
+    /// State `k` (`0..=stages()`), `None` beyond the simulated stages.
+    pub fn state(&self, k: usize) -> Option<&[f64]> {
+        block(&self.states, k, self.nx, self.stages() + 1)
     }
 
-    /// Control applied at stage `k`.
-    pub fn control(&self, k: usize) -> &[f64] {
-        self.controls
-            .get(k * self.nu..(k + 1) * self.nu)
-            .unwrap_or(&[])
+    /// The final state (`state(stages())`), `None` for a trajectory that never started.
+    pub fn final_state(&self) -> Option<&[f64]> {
+        self.state(self.stages())
+    }
+
+    /// Control applied at stage `k` (`0..stages()`), `None` beyond the simulated stages.
+    pub fn control(&self, k: usize) -> Option<&[f64]> {
+        block(&self.controls, k, self.nu, self.stages())
     }
 
     /// Linear index of the control applied at stage `k`.
@@ -180,11 +188,10 @@ impl Trajectory {
         &self.stage_costs
     }
 
-    /// The model's signals at stage `k` (in [`Model::signal_names`] order).
-    pub fn signals(&self, k: usize) -> &[f64] {
-        self.signals
-            .get(k * self.ns..(k + 1) * self.ns)
-            .unwrap_or(&[])
+    /// The model's signals at stage `k` (in [`Model::signal_names`] order), `None` beyond the
+    /// simulated stages.
+    pub fn signals(&self, k: usize) -> Option<&[f64]> {
+        block(&self.signals, k, self.ns, self.stages())
     }
 
     /// One named signal over all stages, or `None` if the model has no such signal.
@@ -251,6 +258,15 @@ impl Trajectory {
         sync_names(&mut self.control_names, controls.iter().map(Axis::name));
         sync_names(&mut self.signal_names, names.iter().copied());
     }
+}
+
+/// Entry `k` of `count` blocks of `width` values (`None` for `k >= count`; a zero width gives
+/// an empty block for every stage in range).
+fn block(v: &[f64], k: usize, width: usize, count: usize) -> Option<&[f64]> {
+    if k >= count {
+        return None;
+    }
+    v.get(k * width..(k + 1) * width)
 }
 
 /// Replaces `dst` by `src` only if they differ (so a reused trajectory allocates nothing).
@@ -422,6 +438,24 @@ impl<'a, M: Model> Solution<'a, M> {
         Ok(&self.solver.tables.levels[s..s + n])
     }
 
+    /// The boundary lines of `stage` (boundary-line method), lower and upper: the extreme
+    /// states from which the target's bounds can still be reached and the cost of following
+    /// them. `None` without [`FinalConstraint::BoundaryLine`], for a stage out of range, and for
+    /// a stage the backward pass did not compute (a cancelled or dead solve, stage 0 without
+    /// [`Settings::stage_zero_on_grid`](crate::Settings::stage_zero_on_grid)).
+    pub fn boundary_line(&self, stage: usize) -> Option<(LinePoint, LinePoint)> {
+        let s = &*self.solver;
+        s.problem.constraint.boundary_line()?;
+        if stage > self.horizon() || self.check_computed(stage, "boundary line").is_err() {
+            return None;
+        }
+        let computed_from = s.report.dead_stage.map_or(0, |d| d + 1);
+        if stage < computed_from && stage < self.horizon() {
+            return None;
+        }
+        s.lines.stages.get(stage).map(|l| (l.lower, l.upper))
+    }
+
     /// The stored policy: the control index chosen at `(stage, node)`, `None` if infeasible.
     ///
     /// # Errors
@@ -464,17 +498,20 @@ impl<'a, M: Model> Solution<'a, M> {
         Ok(Some(ci))
     }
 
-    /// The grid points of state axis `axis` at `stage` (after the model's stage bounds).
+    /// The grid points of state axis `axis` at `stage` (after the model's stage bounds and,
+    /// with a moving boundary-line grid, spanning the stage's lines).
     ///
     /// # Errors
-    /// [`DpError::StageOutOfRange`]; an axis index out of range gives an empty slice.
+    /// [`DpError::StageOutOfRange`], [`DpError::AxisOutOfRange`].
     pub fn grid_points(&self, stage: usize, axis: usize) -> Result<&[f64], DpError> {
         self.check_stage(stage)?;
         let (locs, coords) = self.solver.grids.stage(&self.solver.shape, stage);
-        Ok(locs
-            .get(axis)
+        locs.get(axis)
             .map(|l| &coords[l.off..l.off + l.n])
-            .unwrap_or(&[]))
+            .ok_or(DpError::AxisOutOfRange {
+                axis,
+                axes: locs.len(),
+            })
     }
 
     /// The coordinates of state node `node` at `stage`, written into `x`.
@@ -552,7 +589,7 @@ impl<'a, M: Model> Solution<'a, M> {
             let f = self.terminal.terminal_cost(x);
             return Ok(solver::terminal_value(
                 &self.solver.problem.constraint,
-                self.solver.problem.settings.target_tolerance,
+                self.solver.problem.target_tolerance(),
                 f,
                 x,
             )
@@ -638,7 +675,9 @@ impl<'a, M: Model> Solution<'a, M> {
         let ci = b.control as usize;
         let nu = self.solver.shape.nu;
         u.copy_from_slice(&self.solver.controls.u[ci * nu..ci * nu + nu]);
-        let cost = self.redo_step(0, x0, Some(ci)).unwrap_or(f64::INFINITY);
+        let cost = self
+            .redo_step(0, x0, Some(ci), None)
+            .unwrap_or(f64::INFINITY);
         let status = if self.solver.problem.constraint.is_level_set() && b.level > 0.0 {
             Status::TargetMissed { level: b.level }
         } else if b.value >= self.solver.cap {
@@ -761,10 +800,18 @@ impl<'a, M: Model> Solution<'a, M> {
         for k in stages {
             let on_grid = k >= self.solver.first_grid_stage();
             // `None`: an interpolated control (in the forward scratch); `Some(ci)`: a grid one.
+            let mut fallback = None;
             let choice: Option<Option<usize>> = match mode {
                 ForwardMode::PolicyBased if on_grid => self.nearest_policy_control(k, x)?.map(Some),
                 ForwardMode::InterpolatedPolicy if on_grid => {
-                    self.interpolated_control(k, x)?.then_some(None)
+                    match self.interpolated_control(k, x)? {
+                        Some((true, near)) => {
+                            fallback = Some(near);
+                            Some(None)
+                        }
+                        Some((false, near)) => self.prepare_one(k, near).then_some(Some(near)),
+                        None => None,
+                    }
                 }
                 // Value-based, and stage 0 without the grid pass (no stored policy).
                 _ => {
@@ -772,7 +819,7 @@ impl<'a, M: Model> Solution<'a, M> {
                     (b.control != NONE).then_some(Some(b.control as usize))
                 }
             };
-            let Some(ci) = choice else {
+            let Some(mut ci) = choice else {
                 // Nothing feasible from the very state the pass started at is the initial
                 // state's infeasibility, whether or not its cost-to-go was tabulated.
                 traj.status = if k == start {
@@ -782,18 +829,37 @@ impl<'a, M: Model> Solution<'a, M> {
                 };
                 return Ok(());
             };
-            let Some(cost) = self.redo_step(k, x, ci) else {
+            let ns = traj.ns;
+            let at = traj.signals.len();
+            traj.signals.resize(at + ns, 0.0);
+            let mut cost = self.redo_step(k, x, ci, Some(&mut traj.signals[at..at + ns]));
+            let mut cell = Cell::default();
+            if let Some(near) = fallback
+                && !self.interpolated_ok(k, cost, &mut cell)
+            {
+                // An interpolated control the model rules out at the actual state (controls
+                // between two feasible ones need not be feasible), or one that leaves the next
+                // stage's boundary lines: the control of the line it crosses, else the nearest
+                // corner's.
+                let line = self.crossed_line(k).and_then(|p| p.control);
+                for cand in line.into_iter().chain([near]) {
+                    if self.prepare_one(k, cand) {
+                        ci = Some(cand);
+                        cost = self.redo_step(k, x, ci, Some(&mut traj.signals[at..at + ns]));
+                        if self.interpolated_ok(k, cost, &mut cell) {
+                            break;
+                        }
+                    }
+                }
+            }
+            // The next state is in the solver's forward scratch after redo_step.
+            let xn = &self.solver.fwd.xn;
+            let Some(cost) = cost.filter(|_| self.next_inside(k, Some(0.0), &mut cell)) else {
+                traj.signals.truncate(at);
                 traj.status = Status::NoFeasibleControl { stage: k };
                 return Ok(());
             };
-            // The next state is in the solver's forward scratch after redo_step.
-            let xn = &self.solver.fwd.xn;
-            let (locs, coords) = self.solver.grids.stage(&self.solver.shape, k + 1);
-            let mut cell = Cell::default();
-            if grid::locate(locs, coords, xn, &mut cell) != Located::Inside {
-                traj.status = Status::NoFeasibleControl { stage: k };
-                return Ok(());
-            }
+            let (locs, _) = self.solver.grids.stage(&self.solver.shape, k + 1);
             for (j, (l, &v)) in locs.iter().zip(xn.iter()).enumerate() {
                 let continuous = matches!(l.kind, grid::LocKind::Uniform | grid::LocKind::Grid);
                 if continuous && (v <= l.lo || v >= l.hi) {
@@ -804,28 +870,45 @@ impl<'a, M: Model> Solution<'a, M> {
                 }
             }
             let s = &*self.solver;
-            let (u, data) = match ci {
-                Some(ci) => (&s.controls.u[ci * nu..ci * nu + nu], &s.controls.data[ci]),
-                None => (&s.fwd_u[..], &s.fwd_data),
+            let u = match ci {
+                Some(ci) => &s.controls.u[ci * nu..ci * nu + nu],
+                None => &s.fwd_u[..],
             };
             traj.controls.extend_from_slice(u);
             traj.control_indices.push(ci.map_or(NONE, |ci| ci as u32));
             traj.stage_costs.push(cost);
-            let ns = traj.ns;
-            let at = traj.signals.len();
-            traj.signals.resize(at + ns, 0.0);
-            self.model.record(
-                k,
-                x,
-                u,
-                &self.inputs[k],
-                data,
-                &mut traj.signals[at..at + ns],
-            );
             traj.states.extend_from_slice(xn);
             x.copy_from_slice(&self.solver.fwd.xn);
         }
         Ok(())
+    }
+
+    /// Whether a feasible step of stage `k` (`cost`) left its next state (in the forward
+    /// scratch) on the grid of stage `k + 1`.
+    fn next_inside(&self, k: usize, cost: Option<f64>, cell: &mut Cell) -> bool {
+        let (locs, coords) = self.solver.grids.stage(&self.solver.shape, k + 1);
+        cost.is_some() && grid::locate(locs, coords, &self.solver.fwd.xn, cell) == Located::Inside
+    }
+
+    /// Whether an interpolated step of stage `k` is acceptable: feasible, on the next grid and
+    /// (boundary-line method) between the next stage's lines.
+    fn interpolated_ok(&self, k: usize, cost: Option<f64>, cell: &mut Cell) -> bool {
+        self.next_inside(k, cost, cell) && self.crossed_line(k).is_none()
+    }
+
+    /// The line of stage `k` whose side the next state in the forward scratch left (beyond
+    /// the line of stage `k + 1` by more than the tolerance), if any.
+    fn crossed_line(&self, k: usize) -> Option<LinePoint> {
+        let s = &*self.solver;
+        let (now, next) = (s.lines.stages.get(k)?, s.lines.stages.get(k + 1)?);
+        let x = s.fwd.xn[0];
+        if next.lower.active && x < next.lower.state - next.tol {
+            Some(now.lower)
+        } else if next.upper.active && x > next.upper.state + next.tol {
+            Some(now.upper)
+        } else {
+            None
+        }
     }
 
     /// Terminal cost and final checks of a complete trajectory.
@@ -844,8 +927,12 @@ impl<'a, M: Model> Solution<'a, M> {
         };
         if let Some(t) = c.target() {
             traj.final_level = t.level(xn);
-            if matches!(c, FinalConstraint::Hard(_) | FinalConstraint::LevelSet(_))
-                && traj.final_level > self.solver.problem.settings.target_tolerance
+            if matches!(
+                c,
+                FinalConstraint::Hard(_)
+                    | FinalConstraint::LevelSet(_)
+                    | FinalConstraint::BoundaryLine(_)
+            ) && traj.final_level > self.solver.problem.target_tolerance()
             {
                 traj.status = Status::TargetMissed {
                     level: traj.final_level,
@@ -928,6 +1015,7 @@ impl<'a, M: Model> Solution<'a, M> {
             },
             last: k + 1 == h,
             terminal: self.terminal,
+            line: s.lines.stages.get(k + 1),
         };
         let point = Point {
             x,
@@ -984,25 +1072,40 @@ impl<'a, M: Model> Solution<'a, M> {
     }
 
     /// Steps the model at `(x, control ci)` of stage `k` (controls and data already prepared;
-    /// `None`: the interpolated control of the forward scratch); leaves the next state in the
-    /// forward scratch.
-    fn redo_step(&mut self, k: usize, x: &[f64], ci: Option<usize>) -> Option<f64> {
+    /// `None`: the interpolated control of the forward scratch), recording the signals if
+    /// given; leaves the next state in the forward scratch.
+    fn redo_step(
+        &mut self,
+        k: usize,
+        x: &[f64],
+        ci: Option<usize>,
+        signals: Option<&mut [f64]>,
+    ) -> Option<f64> {
         let s = &mut *self.solver;
         let nu = s.shape.nu;
         let (u, data) = match ci {
             Some(ci) => (&s.controls.u[ci * nu..ci * nu + nu], &s.controls.data[ci]),
             None => (&s.fwd_u[..], &s.fwd_data),
         };
-        let cost = self
-            .model
-            .step(k, x, u, &self.inputs[k], data, &mut s.fwd.xn)?;
+        let input = &self.inputs[k];
+        let cost = match signals {
+            Some(sig) => self
+                .model
+                .step_and_record(k, x, u, input, data, &mut s.fwd.xn, sig)?,
+            None => self.model.step(k, x, u, input, data, &mut s.fwd.xn)?,
+        };
         (cost < f64::INFINITY && cost > f64::NEG_INFINITY).then_some(cost)
     }
 
     /// DPM's interpolated control map of stage `k` at `x` (clamped into the grid), written into
-    /// the forward scratch and prepared there; `false` if no corner has a control or the model
-    /// rules the interpolated control out.
-    fn interpolated_control(&mut self, k: usize, x: &[f64]) -> Result<bool, DpError> {
+    /// the forward scratch and prepared there. Returns whether the model accepted the
+    /// interpolated control and the control of the corner of largest weight (the fallback);
+    /// `None` if no corner has a control.
+    fn interpolated_control(
+        &mut self,
+        k: usize,
+        x: &[f64],
+    ) -> Result<Option<(bool, usize)>, DpError> {
         self.stage_controls(k, false)?;
         let s = &mut *self.solver;
         let input = &self.inputs[k];
@@ -1011,7 +1114,7 @@ impl<'a, M: Model> Solution<'a, M> {
         solver::clamp_into(locs, &mut s.fwd_xc);
         let cell = &mut s.fwd.cell;
         if grid::locate(locs, coords, &s.fwd_xc, cell) != Located::Inside {
-            return Ok(false);
+            return Ok(None);
         }
         let nodes = s.shape.nodes;
         let nu = s.shape.nu;
@@ -1031,15 +1134,14 @@ impl<'a, M: Model> Solution<'a, M> {
                     w *= 1.0 - cell.frac[d];
                 }
             }
-            let ci = policy.get(k, nodes, idx).or(finite.then_some(0));
-            (w, ci)
+            (w, policy.get(k, nodes, idx))
         };
         let mut wsum = 0.0;
         let mut nearest: Option<(f64, usize)> = None;
         s.fwd_u.fill(0.0);
-        for mask in 0..(1usize << cell.m) {
-            let (w, Some(ci)) = corner(mask) else {
-                continue;
+        let mut add = |w: f64, ci: Option<usize>| {
+            let Some(ci) = ci.or(finite.then_some(0)) else {
+                return;
             };
             wsum += w;
             if nearest.is_none_or(|(wb, _)| w > wb) {
@@ -1048,12 +1150,35 @@ impl<'a, M: Model> Solution<'a, M> {
             for (acc, &uj) in s.fwd_u.iter_mut().zip(&s.controls.u[ci * nu..ci * nu + nu]) {
                 *acc += w * uj;
             }
+        };
+        // Boundary-line method: beyond a line its control; between a line and the first node
+        // inside, the line's control blended with the node's.
+        let line = s.lines.stages.get(k);
+        match line.and_then(|l| l.corners(s.fwd_xc[0]).map(|c| (l, c))) {
+            Some((l, corners)) => {
+                for (w, c) in corners {
+                    if w > 0.0 {
+                        let ci = match c {
+                            Corner::Lower => l.lower.control,
+                            Corner::Upper => l.upper.control,
+                            Corner::Node(i) => policy.get(k, nodes, i),
+                        };
+                        add(w, ci);
+                    }
+                }
+            }
+            None => {
+                for mask in 0..(1usize << cell.m) {
+                    let (w, ci) = corner(mask);
+                    add(w, ci);
+                }
+            }
         }
         let Some((_, near)) = nearest else {
-            return Ok(false);
+            return Ok(None);
         };
         if wsum.is_nan() || wsum <= 0.0 {
-            return Ok(false);
+            return Ok(None);
         }
         for (j, a) in s.problem.controls.iter().enumerate() {
             s.fwd_u[j] = if a.is_categorical() {
@@ -1062,7 +1187,24 @@ impl<'a, M: Model> Solution<'a, M> {
                 s.fwd_u[j] / wsum
             };
         }
-        Ok(self.model.prepare(k, &s.fwd_u, input, &mut s.fwd_data))
+        let ok = self.model.prepare(k, &s.fwd_u, input, &mut s.fwd_data);
+        Ok(Some((ok, near)))
+    }
+
+    /// Prepares grid control `ci` of stage `k` (controls of stage `k` built); `false` if the
+    /// model rules it out.
+    fn prepare_one(&mut self, k: usize, ci: usize) -> bool {
+        let s = &mut *self.solver;
+        if s.controls.prepared == Some(k) {
+            return s.controls.ok[ci];
+        }
+        let nu = s.shape.nu;
+        self.model.prepare(
+            k,
+            &s.controls.u[ci * nu..ci * nu + nu],
+            &self.inputs[k],
+            &mut s.controls.data[ci],
+        )
     }
 }
 

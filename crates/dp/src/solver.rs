@@ -5,6 +5,7 @@ use std::ops::ControlFlow;
 use rayon::prelude::*;
 
 use crate::grid::{self, AxisLoc, Cell, Located};
+use crate::line::{BoundaryNext, LineEnv, LineStage, Lines};
 use crate::policy::{NONE, PolicyStore};
 use crate::problem::MAX_INDEX;
 use crate::{
@@ -172,6 +173,10 @@ pub struct SolveReport {
     /// A remedy, when the settings explain a failure: a [`SolveReport::dead_stage`] under a
     /// [`FinalConstraint::Hard`] target with true infinity names the level set.
     pub hint: Option<&'static str>,
+    /// Boundary-line method with [`LineMethod::InvertedModel`](crate::LineMethod): the
+    /// controls whose fixed-point iteration stopped at the cap with a residual above the
+    /// tolerance (their last iterate is used, as in DPM).
+    pub line_unconverged: u64,
 }
 
 /// The remedy for a hard target that nothing can reach on the grid.
@@ -201,6 +206,8 @@ pub struct Solver<M: Model> {
     pub(crate) fwd_data: M::StageData,
     pool: Option<rayon::ThreadPool>,
     pub(crate) report: SolveReport,
+    /// The boundary lines of every stage (boundary-line method only).
+    pub(crate) lines: Lines,
     /// The value substituted for an infinite cost-to-go: `inf` or the finite penalty.
     pub(crate) cap: f64,
 }
@@ -298,6 +305,14 @@ impl<M: Model> Solver<M> {
             Infeasibility::Finite { penalty } => penalty,
         };
         let fwd = Scratch::new(shape.nx);
+        let lines = Lines {
+            stages: if problem.constraint.boundary_line().is_some() {
+                vec![LineStage::default(); stages]
+            } else {
+                Vec::new()
+            },
+            unconverged: 0,
+        };
         let (fwd_u, fwd_xc) = (vec![0.0; shape.nu], vec![0.0; shape.nx]);
         Ok(Self {
             report: SolveReport {
@@ -315,6 +330,7 @@ impl<M: Model> Solver<M> {
             fwd_u,
             fwd_xc,
             fwd_data: M::StageData::default(),
+            lines,
             pool,
             cap,
         })
@@ -335,7 +351,8 @@ impl<M: Model> Solver<M> {
             + c.data.len() * std::mem::size_of::<M::StageData>()
             + c.ok.len()
             + c.feasible.capacity() * 4
-            + (self.chunks.len() + 1) * (std::mem::size_of::<Scratch>() + 2 * self.shape.nx * f);
+            + (self.chunks.len() + 1) * (std::mem::size_of::<Scratch>() + 2 * self.shape.nx * f)
+            + self.lines.stages.len() * std::mem::size_of::<LineStage>();
         bytes as u64
     }
 
@@ -443,6 +460,10 @@ impl<M: Model> Solver<M> {
         }
         self.controls.prepared = None;
         self.build_state_grids(model, h)?;
+        self.lines.unconverged = 0;
+        if self.problem.constraint.boundary_line().is_some() {
+            self.final_lines(terminal, h)?;
+        }
         self.terminal_tables(terminal, h)?;
         let level_set = self.problem.constraint.is_level_set();
         let nodes = self.shape.nodes;
@@ -472,6 +493,9 @@ impl<M: Model> Solver<M> {
             );
             self.controls.prepared = Some(k);
             prepare_calls += self.shape.n_controls as u64;
+            if self.problem.constraint.boundary_line().is_some() {
+                self.stage_lines(model, k, input);
+            }
             let work = nodes as u64 * self.controls.feasible.len() as u64;
             evaluations += work;
             let parallel = self.problem.settings.threads != Some(1)
@@ -518,7 +542,125 @@ impl<M: Model> Solver<M> {
         self.report.renormalised = self.chunks.iter().map(|c| c.cell.renormalised).sum();
         self.report.evaluations = evaluations;
         self.report.prepare_calls = prepare_calls;
+        self.report.line_unconverged = self.lines.unconverged;
         Ok(())
+    }
+
+    /// The lines of the final stage: the target's bounds, with the terminal cost there; with a
+    /// moving grid, the final grid spans them.
+    fn final_lines(&mut self, terminal: &dyn TerminalCost, h: usize) -> Result<(), DpError> {
+        let Some(b) = self.problem.constraint.boundary_line() else {
+            return Ok(());
+        };
+        let (locs, coords) = self.grids.stage(&self.shape, h);
+        let (glo, ghi) = (locs[0].lo, locs[0].hi);
+        let cap = self.cap;
+        let point = |bound: f64, lower: bool| -> Result<crate::LinePoint, DpError> {
+            let inside = if lower { bound > glo } else { bound < ghi };
+            if !bound.is_finite() || !inside {
+                let edge = if lower { glo } else { ghi };
+                return Ok(crate::LinePoint {
+                    state: edge,
+                    cost: cap,
+                    control: None,
+                    active: false,
+                });
+            }
+            let x = bound.clamp(glo, ghi);
+            let f = terminal.terminal_cost(&[x]);
+            if is_bad(f) {
+                return Err(DpError::TerminalNan {
+                    node: grid::nearest_node(locs, coords, &[x]).unwrap_or(0),
+                    value: f,
+                });
+            }
+            Ok(crate::LinePoint {
+                state: x,
+                cost: f.min(cap),
+                control: None,
+                active: true,
+            })
+        };
+        let line = LineStage {
+            lower: point(b.target.lo[0], true)?,
+            upper: point(b.target.hi[0], false)?,
+            lo_node: None,
+            hi_node: None,
+            tol: b.tolerance_and_cap().0,
+        };
+        self.set_line(h, line);
+        Ok(())
+    }
+
+    /// The lines of stage `k` from those of `k + 1` (controls of stage `k` prepared).
+    fn stage_lines(&mut self, model: &M, k: usize, input: &M::Input) {
+        let Some(b) = self.problem.constraint.boundary_line() else {
+            return;
+        };
+        let loc = self.grids.locs[k * self.shape.nx];
+        let env = LineEnv {
+            model,
+            stage: k,
+            input,
+            controls: &self.controls,
+            nu: self.shape.nu,
+            method: b.lines,
+            cap: self.cap,
+            glo: loc.lo,
+            ghi: loc.hi,
+        };
+        let next = self.lines.stages[k + 1];
+        let mut unconverged = 0;
+        let line = LineStage {
+            lower: env.point(&next.lower, true, &mut unconverged),
+            upper: env.point(&next.upper, false, &mut unconverged),
+            lo_node: None,
+            hi_node: None,
+            tol: next.tol,
+        };
+        self.lines.unconverged += unconverged;
+        self.set_line(k, line);
+    }
+
+    /// Stores the lines of stage `k`, moves its grid onto them (moving grid) and finds the
+    /// nodes next to them.
+    fn set_line(&mut self, k: usize, mut line: LineStage) {
+        let moving = self
+            .problem
+            .constraint
+            .boundary_line()
+            .is_some_and(|b| b.grid == crate::LineGrid::Moving);
+        let (lo, hi) = (line.lower.state, line.upper.state);
+        // An empty span (nothing reaches the target) keeps the model's grid: every next state
+        // is then outside the lines.
+        if moving && lo < hi && (line.lower.active || line.upper.active) {
+            let g = &mut self.grids;
+            // Widened by the line tolerance (within the model's bounds), so that a state on a
+            // line within the tolerance is on the grid too.
+            let (glo, ghi) = (g.locs[k].lo, g.locs[k].hi);
+            g.lo[0] = if line.lower.active {
+                (lo - line.tol).max(glo)
+            } else {
+                lo
+            };
+            g.hi[0] = if line.upper.active {
+                (hi + line.tol).min(ghi)
+            } else {
+                hi
+            };
+            let pts = self.shape.state_pts;
+            grid::build_stage(
+                &self.problem.states,
+                &self.shape.state_strides,
+                &g.lo,
+                &g.hi,
+                &mut g.coords[k * pts..(k + 1) * pts],
+                &mut g.locs[k..k + 1],
+            );
+        }
+        let (locs, coords) = self.grids.stage(&self.shape, k);
+        line.set_nodes(&locs[0], coords);
+        self.lines.stages[k] = line;
     }
 
     /// Stage `k` and all before it are infeasible: fill their tables without computing them.
@@ -595,7 +737,7 @@ impl<M: Model> Solver<M> {
             }
             self.tables.values[s + node] = terminal_value(
                 &self.problem.constraint,
-                self.problem.settings.target_tolerance,
+                self.problem.target_tolerance(),
                 f,
                 x,
             )
@@ -658,6 +800,7 @@ impl<M: Model> Solver<M> {
             l: next_l,
             last: k + 1 == h,
             terminal,
+            line: self.lines.stages.get(k + 1),
         };
         dispatch(&self.problem, &self.shape, &env, &next, job);
     }
@@ -704,12 +847,9 @@ pub(crate) fn nan_error(states: &[Axis], stage: usize, nan: NanInfo) -> DpError 
 pub(crate) fn terminal_value(c: &FinalConstraint, tol: f64, f: f64, x: &[f64]) -> f64 {
     match c {
         FinalConstraint::None | FinalConstraint::LevelSet(_) => f,
-        FinalConstraint::Hard(t) => {
-            if t.level(x) <= tol {
-                f
-            } else {
-                f64::INFINITY
-            }
+        FinalConstraint::Hard(t)
+        | FinalConstraint::BoundaryLine(crate::BoundaryLine { target: t, .. }) => {
+            if t.level(x) <= tol { f } else { f64::INFINITY }
         }
         FinalConstraint::Penalty { target, weights } => f + target.weighted_violation(x, weights),
     }
@@ -871,6 +1011,8 @@ pub(crate) struct NextTables<'a> {
     /// Stage `k` is the last of the solve: `k + 1` is the final stage.
     pub(crate) last: bool,
     pub(crate) terminal: &'a dyn TerminalCost,
+    /// The boundary lines of stage `k + 1` (boundary-line method only).
+    pub(crate) line: Option<&'a LineStage>,
 }
 
 /// The one place where the final-constraint method and the terminal evaluation pick the
@@ -890,7 +1032,7 @@ pub(crate) fn dispatch<M: Model, R: StageRun<M>>(
             terminal: t.terminal,
             constraint: &problem.constraint,
             cap: env.cap,
-            tol: problem.settings.target_tolerance,
+            tol: problem.target_tolerance(),
         };
         run_with(level_set, run, env, &next)
     } else {
@@ -903,7 +1045,17 @@ pub(crate) fn dispatch<M: Model, R: StageRun<M>>(
             renormalise: problem.settings.infinite_corners == InfiniteCorners::Renormalise,
             exact_level: t.last.then_some(&problem.constraint),
         };
-        run_with(level_set, run, env, &next)
+        match t.line {
+            Some(line) => {
+                let next = BoundaryNext {
+                    inner: next,
+                    v: t.v,
+                    line,
+                };
+                run.run::<_, false>(env, &next)
+            }
+            None => run_with(level_set, run, env, &next),
+        }
     }
 }
 

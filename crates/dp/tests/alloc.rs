@@ -155,9 +155,9 @@ fn check(problem: Problem, mode: ForwardMode) {
         assert_eq!(first.status, Status::Solved, "step {j}");
         sol.simulate_into(x, mode, 2, traj).unwrap();
         if mode == ForwardMode::ValueBased {
-            assert_eq!(traj.control(0), &u[..]);
+            assert_eq!(traj.control(0), Some(&u[..]));
         }
-        x.copy_from_slice(traj.state(1));
+        x.copy_from_slice(traj.state(1).unwrap());
     };
     // Warm-up: the first solve and the first trajectory size their buffers.
     run_step(&mut solver, 0, &mut x, &mut u, &mut traj);

@@ -8,7 +8,8 @@
 mod model;
 
 use lifedrive_dp::{
-    FinalConstraint, ForwardMode, NoTerminalCost, Settings, Solver, Status, Trajectory,
+    BoundaryLine, FinalConstraint, ForwardMode, LineGrid, LineMethod, NoTerminalCost, Settings,
+    Solver, Status, Trajectory,
 };
 use model::{Hev, SOC0, jn1015, problem, target};
 
@@ -31,7 +32,7 @@ fn fuel(t: &Trajectory) -> f64 {
 }
 
 fn final_soc(t: &Trajectory) -> f64 {
-    t.state(t.stages())[0]
+    t.final_state().unwrap()[0]
 }
 
 #[test]
@@ -113,9 +114,178 @@ fn every_method_meets_the_soc_window_at_a_similar_fuel_mass() {
     // DPM's map is interpolated: some applied splits lie between the grid's (step 0.1).
     let off_grid = (0..dpm.stages())
         .filter(|&k| {
-            let u = dpm.control(k)[0] * 10.0;
+            let u = dpm.control(k).unwrap()[0] * 10.0;
             (u - u.round()).abs() > 1e-6
         })
         .count();
     assert!(off_grid > 0);
+}
+
+fn boundary(lines: LineMethod, grid: LineGrid) -> FinalConstraint {
+    FinalConstraint::BoundaryLine(BoundaryLine {
+        lines,
+        grid,
+        ..BoundaryLine::dpm(target())
+    })
+}
+
+const DPM_LINES: LineMethod = LineMethod::InvertedModel {
+    tolerance: 1e-8,
+    max_iterations: 5,
+};
+
+#[test]
+fn the_boundary_line_meets_the_window_at_the_level_set_fuel_mass() {
+    let (ours, _) = run(
+        FinalConstraint::LevelSet(target()),
+        Settings::default(),
+        ForwardMode::ValueBased,
+    );
+    let reachability = LineMethod::Reachability {
+        tolerance: 1e-8,
+        max_iterations: 40,
+    };
+    let cases = [
+        (
+            DPM_LINES,
+            LineGrid::Moving,
+            Settings::dpm(1000.0),
+            ForwardMode::InterpolatedPolicy,
+        ),
+        (
+            DPM_LINES,
+            LineGrid::Fixed,
+            Settings::dpm(1000.0),
+            ForwardMode::InterpolatedPolicy,
+        ),
+        (
+            DPM_LINES,
+            LineGrid::Moving,
+            Settings::default(),
+            ForwardMode::ValueBased,
+        ),
+        (
+            reachability,
+            LineGrid::Fixed,
+            Settings::default(),
+            ForwardMode::ValueBased,
+        ),
+    ];
+    for (lines, grid, settings, mode) in cases {
+        let name = format!("{lines:?} {grid:?} {mode:?}");
+        let (t, v0) = run(boundary(lines, grid), settings, mode);
+        // DPM's interpolated map may end a round-off below the window, as its basic method does.
+        assert!(
+            t.status() == Status::Solved
+                || matches!(t.status(), Status::TargetMissed { level } if level < 1e-7),
+            "{name}: {:?}",
+            t.status()
+        );
+        assert_eq!(t.stages(), 661, "{name}");
+        let s = final_soc(&t);
+        assert!(
+            (0.55 - 1e-7..=0.56 + 1e-7).contains(&s),
+            "{name}: final SOC {s}"
+        );
+        // The lines remove the finite penalty's blending next to the window (DPM's basic
+        // method pays about 10 % for it): the fuel mass is the level set's within 3 %.
+        let (f, f_ls) = (fuel(&t), fuel(&ours));
+        eprintln!("{name}: {:.3} g, J_0 {:.3} g", f * 1e3, v0 * 1e3);
+        assert!(
+            (f - f_ls).abs() < 0.03 * f_ls,
+            "{name}: {f} kg against {f_ls} kg"
+        );
+        assert!((v0 - f).abs() < 0.02 * f, "{name}: J_0 {v0} against {f}");
+    }
+}
+
+#[test]
+fn the_lines_bracket_every_constraint_meeting_trajectory() {
+    let cycle = jn1015();
+    let trajectories = [
+        run(
+            FinalConstraint::LevelSet(target()),
+            Settings::default(),
+            ForwardMode::ValueBased,
+        )
+        .0,
+        run(
+            FinalConstraint::LevelSet(target()),
+            Settings::dpm(1000.0),
+            ForwardMode::ValueBased,
+        )
+        .0,
+        run(
+            boundary(
+                LineMethod::Reachability {
+                    tolerance: 1e-9,
+                    max_iterations: 60,
+                },
+                LineGrid::Fixed,
+            ),
+            Settings::default(),
+            ForwardMode::ValueBased,
+        )
+        .0,
+    ];
+    let mut lines = Vec::new();
+    for method in [
+        DPM_LINES,
+        LineMethod::Reachability {
+            tolerance: 1e-9,
+            max_iterations: 60,
+        },
+    ] {
+        let p = problem(61, 21)
+            .unwrap()
+            .with_final_constraint(boundary(method, LineGrid::Fixed))
+            .unwrap();
+        let mut solver = Solver::<Hev>::new(p, cycle.len()).unwrap();
+        let sol = solver.solve(&Hev, &cycle, &NoTerminalCost).unwrap();
+        let stage_lines: Vec<_> = (0..=cycle.len())
+            .map(|k| sol.boundary_line(k).unwrap())
+            .collect();
+        lines.push(stage_lines);
+    }
+    // The reachability lines are the extremes to within their tolerance: every trajectory that
+    // meets the window stays between them.
+    for t in &trajectories {
+        assert_eq!(t.status(), Status::Solved);
+        for (k, (lo, hi)) in lines[1].iter().enumerate() {
+            let x = t.state(k).unwrap()[0];
+            assert!(
+                lo.state <= x + 1e-9 && x <= hi.state + 1e-9,
+                "stage {k}: {x} {lo:?} {hi:?}"
+            );
+        }
+    }
+    // DPM's inversion lies inside them: it drops a control that is infeasible at the next
+    // line's state (here the battery's current limit near full charge) though it is feasible
+    // a little higher, so its upper line can sit up to 6e-4 (an eighth of a cell) below the
+    // true one. Elsewhere both agree to the tolerances.
+    let mut apart = 0;
+    for (k, ((a_lo, a_hi), (b_lo, b_hi))) in lines[0].iter().zip(&lines[1]).enumerate() {
+        assert!(
+            a_lo.state >= b_lo.state - 1e-6,
+            "stage {k}: {a_lo:?} {b_lo:?}"
+        );
+        assert!(
+            a_hi.state <= b_hi.state + 1e-6,
+            "stage {k}: {a_hi:?} {b_hi:?}"
+        );
+        assert!(
+            b_hi.state - a_hi.state < 1e-3,
+            "stage {k}: {a_hi:?} {b_hi:?}"
+        );
+        assert!(
+            (a_lo.state - b_lo.state).abs() < 1e-6,
+            "stage {k}: {a_lo:?} {b_lo:?}"
+        );
+        assert!(a_lo.state <= a_hi.state, "stage {k}");
+        apart += usize::from(b_hi.state - a_hi.state > 1e-6);
+    }
+    assert!(apart > 0 && apart < 100, "{apart}");
+    let (lo, hi) = lines[0][cycle.len()];
+    assert_eq!((lo.state, hi.state), (0.55, 0.56));
+    assert!(lines[0][0].0.state < 0.55 && lines[0][0].1.state > 0.56);
 }

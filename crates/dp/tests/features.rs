@@ -68,7 +68,7 @@ fn stage_k_consumes_input_k() {
     // Movement is cheapest early (low w): the optimum moves at the first stages.
     let u = t.control_series("u").unwrap();
     assert_eq!(&u[..4], &[2.0, 2.0, 2.0, 2.0]);
-    assert_eq!(t.state(6), &[10.0]);
+    assert_eq!(t.state(6), Some(&[10.0][..]));
     assert!(t.signal("nothing").is_none());
     assert_eq!(t.state_names(), &["x".to_owned()]);
     assert_eq!(t.control_names(), &["u".to_owned()]);
@@ -125,12 +125,15 @@ fn per_stage_state_and_control_bounds() {
     let t = sol.simulate(&[0.0], ForwardMode::ValueBased).unwrap();
     assert_eq!(t.status(), Status::Solved);
     for (k, &w) in inputs.iter().enumerate() {
-        assert!(t.state(k + 1)[0] >= (k + 1) as f64 - 1e-12, "stage {k}");
-        assert!(t.control(k)[0] <= w + 1e-12);
+        assert!(
+            t.state(k + 1).unwrap()[0] >= (k + 1) as f64 - 1e-12,
+            "stage {k}"
+        );
+        assert!(t.control(k).unwrap()[0] <= w + 1e-12);
     }
-    assert_eq!(t.control(3), &[0.0]);
+    assert_eq!(t.control(3), Some(&[0.0][..]));
     // A total lift of at least 4 from x0 = 0, with |u| <= 2, 1, 2 on the first three stages.
-    let total: f64 = (0..4).map(|k| t.control(k)[0]).sum();
+    let total: f64 = (0..4).map(|k| t.control(k).unwrap()[0]).sum();
     assert!(total >= 4.0 - 1e-12);
     // The trajectory that rides the moving lower edge is flagged.
     assert!(t.edge_count() > 0);
@@ -259,7 +262,7 @@ fn infeasibility_statuses() {
     // From 3 it works, stepping down first.
     let t = sol.simulate(&[3.0], ForwardMode::ValueBased).unwrap();
     assert_eq!(t.status(), Status::Solved);
-    assert_eq!(t.control(0), &[-1.0]);
+    assert_eq!(t.control(0), Some(&[-1.0][..]));
     assert_eq!(t.total_cost(), 1.0);
 }
 
@@ -321,7 +324,7 @@ fn final_constraint_modes() {
     assert_eq!(sol.report().level_set_empty_stage, None);
     let t = sol.simulate(&[0.0], ForwardMode::ValueBased).unwrap();
     assert_eq!(t.status(), Status::TargetMissed { level: 1.0 });
-    assert_eq!(t.state(2), &[2.0]);
+    assert_eq!(t.state(2), Some(&[2.0][..]));
     let mut u = [0.0];
     let first = sol.first_control(&[0.0], &mut u).unwrap();
     assert_eq!(first.status, Status::TargetMissed { level: 1.0 });
@@ -391,7 +394,7 @@ fn first_control_matches_the_trajectory() {
         let t = sol.simulate(&[x0], ForwardMode::ValueBased).unwrap();
         let first = sol.first_control(&[x0], &mut u).unwrap();
         assert_eq!(first.status, Status::Solved);
-        assert_eq!(&u, t.control(0));
+        assert_eq!(Some(&u[..]), t.control(0));
         assert_eq!(first.control_index, t.control_index(0));
         assert_eq!(first.stage_cost, t.stage_costs()[0]);
         // On-grid moves from an on-grid start: the re-optimised value is the stored one and the
@@ -573,7 +576,10 @@ fn no_state_axes_is_a_per_stage_argmin() {
     assert_eq!(t.status(), Status::Solved);
     let u = t.control_series("u").unwrap();
     assert_eq!(u, vec![0.1, 0.9, 0.5, 0.3]);
-    assert_eq!(t.state(4), &[] as &[f64]);
+    // A zero-dimensional state exists at every stage; past the end there is none.
+    assert_eq!(t.state(4), Some(&[][..]));
+    assert_eq!(t.state(5), None);
+    assert_eq!(t.control(4), None);
 }
 
 #[test]
@@ -606,7 +612,7 @@ fn restarting_mid_horizon_continues_the_same_trajectory() {
     let mut rest = lifedrive_dp::Trajectory::new();
     sol.simulate_from(
         3,
-        full.state(3),
+        full.state(3).unwrap(),
         ForwardMode::ValueBased,
         usize::MAX,
         &mut rest,
@@ -692,5 +698,5 @@ fn interpolated_policy_is_the_policy_on_nodes_and_blends_between_them() {
     let c = sol
         .simulate(&[3.25], ForwardMode::InterpolatedPolicy)
         .unwrap();
-    assert!((c.control(0)[0] - (0.75 * u3[0] + 0.25 * u4[0])).abs() < 1e-12);
+    assert!((c.control(0).unwrap()[0] - (0.75 * u3[0] + 0.25 * u4[0])).abs() < 1e-12);
 }

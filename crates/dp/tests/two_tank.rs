@@ -25,7 +25,7 @@ fn solve(
         .solve(&model, &inputs, &lifedrive_dp::NoTerminalCost)
         .unwrap();
     let t = sol.simulate(&[0.0, 0.0], ForwardMode::ValueBased).unwrap();
-    let last = t.state(t.stages());
+    let last = t.final_state().unwrap();
     let final_min = last[0].min(last[1]);
     (t.status(), t.total_cost(), final_min)
 }

@@ -465,10 +465,10 @@ where
                         what: "control-horizon plan",
                         source,
                     })?;
-                if self.plan.stages() > 0 {
+                if let Some(u) = self.plan.control(0) {
                     // Identical to the first control for a value-based plan; for a
                     // policy-based one the plan's own first entry keeps the plan consistent.
-                    self.u.copy_from_slice(self.plan.control(0));
+                    self.u.copy_from_slice(u);
                     self.cursor.plan_len = self.plan.stages();
                     Choice::Apply(status)
                 } else {
@@ -522,10 +522,19 @@ where
         let offset = self.cursor.plan_pos;
         self.cursor.plan_pos += 1;
         match self.settings.plan_following {
-            PlanFollowing::Stored => {
-                self.u.copy_from_slice(self.plan.control(offset));
-                Ok(Choice::Apply(StepStatus::Planned { offset }))
-            }
+            PlanFollowing::Stored => match self.plan.control(offset) {
+                Some(u) => {
+                    self.u.copy_from_slice(u);
+                    Ok(Choice::Apply(StepStatus::Planned { offset }))
+                }
+                // The cursor never runs past the plan; if it did, the plan is over.
+                None => {
+                    self.cursor.plan_len = 0;
+                    Ok(Choice::Fallback(FallbackReason::Horizon(
+                        self.plan.status(),
+                    )))
+                }
+            },
             PlanFollowing::Reoptimised => {
                 // A solution borrows its solver and inputs, so it cannot outlive the step that
                 // made it: the backward pass is run again on the same predicted inputs (which
@@ -543,8 +552,8 @@ where
                 *evaluations += solution.report().evaluations;
                 let mode = self.settings.plan_mode;
                 match solution.simulate_from(offset, x, mode, 1, &mut self.plan) {
-                    Ok(()) if self.plan.stages() > 0 => {
-                        self.u.copy_from_slice(self.plan.control(0));
+                    Ok(()) if let Some(u) = self.plan.control(0) => {
+                        self.u.copy_from_slice(u);
                         Ok(Choice::Apply(StepStatus::Planned { offset }))
                     }
                     Ok(()) => {

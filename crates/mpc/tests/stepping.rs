@@ -232,7 +232,7 @@ fn stepped_perfect_preview_over_the_whole_run_is_the_dp_optimum() {
         .unwrap();
     assert_eq!(hand.status, Some(RunStatus::Completed));
     for j in 0..n {
-        assert_eq!(&hand.controls[j..=j], dp.control(j), "step {j}");
+        assert_eq!(Some(&hand.controls[j..=j]), dp.control(j), "step {j}");
     }
     let total: f64 = hand.costs.iter().sum();
     assert_eq!(total, dp.total_cost());

@@ -2,7 +2,7 @@
 //! parallel hybrid on the JN1015 cycle, 61 SOC nodes × 21 torque splits × 661 stages, SOC
 //! from 0.55 into [0.55, 0.56], solved with every final-constraint method of the crate.
 //!
-//! Run with `cargo run --release -p lifedrive-dp --example dpm_hev`.
+//! Run with `cargo run --release -p lifedrive-dp-examples --example dpm_hev`.
 
 mod model;
 
@@ -10,7 +10,8 @@ use std::error::Error;
 use std::time::Instant;
 
 use lifedrive_dp::{
-    FinalConstraint, ForwardMode, InfiniteCorners, NoTerminalCost, Settings, Solver,
+    BoundaryLine, FinalConstraint, ForwardMode, InfiniteCorners, LineGrid, LineMethod,
+    NoTerminalCost, Settings, Solver,
 };
 use model::{Hev, SOC0, jn1015, problem, target};
 
@@ -52,6 +53,42 @@ fn main() -> Result<(), Box<dyn Error>> {
             ForwardMode::ValueBased,
         ),
         (
+            "DPM preset, boundary line (DPM's: inverted, moving grid)",
+            FinalConstraint::BoundaryLine(BoundaryLine::dpm(target())),
+            Settings::dpm(1000.0),
+            ForwardMode::InterpolatedPolicy,
+        ),
+        (
+            "DPM preset, boundary line, fixed grid",
+            FinalConstraint::BoundaryLine(BoundaryLine {
+                grid: LineGrid::Fixed,
+                ..BoundaryLine::dpm(target())
+            }),
+            Settings::dpm(1000.0),
+            ForwardMode::InterpolatedPolicy,
+        ),
+        (
+            "boundary line, reachability, moving grid, true inf",
+            FinalConstraint::BoundaryLine(BoundaryLine {
+                lines: LineMethod::Reachability {
+                    tolerance: 1e-8,
+                    max_iterations: 40,
+                },
+                ..BoundaryLine::dpm(target())
+            }),
+            Settings::default(),
+            ForwardMode::ValueBased,
+        ),
+        (
+            "boundary line, inverted, fixed grid, true inf",
+            FinalConstraint::BoundaryLine(BoundaryLine {
+                grid: LineGrid::Fixed,
+                ..BoundaryLine::dpm(target())
+            }),
+            Settings::default(),
+            ForwardMode::ValueBased,
+        ),
+        (
             "hard target, true infinity",
             FinalConstraint::Hard(target()),
             Settings::default(),
@@ -78,11 +115,11 @@ fn main() -> Result<(), Box<dyn Error>> {
         let t = sol.simulate(&[SOC0], mode)?;
         let fuel = t.total_cost();
         println!(
-            "{name:<50} {:?}: fuel {:.2} g (J_0 {:.2} g), final SOC {:.5}; {solve_ms:.1} ms per solve",
+            "{name:<56} {:?}: fuel {:.2} g (J_0 {:.2} g), final SOC {:.5}; {solve_ms:.1} ms per solve",
             t.status(),
             fuel * 1e3,
             v0 * 1e3,
-            t.state(t.stages()).first().copied().unwrap_or(f64::NAN),
+            t.final_state().map_or(f64::NAN, |x| x[0]),
         );
     }
     Ok(())

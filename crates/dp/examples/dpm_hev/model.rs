@@ -229,19 +229,45 @@ impl Model for Hev {
         d: &Split,
         x_next: &mut [f64],
     ) -> Option<f64> {
-        let ib = self.current(x[0], d.motor_power_w)?;
-        // No Ts: hev.m assumes 1-s steps, and so does its fuel mass (kg/s summed over 1-s steps).
-        x_next[0] = x[0] - ib / CAPACITY_AS;
-        Some(d.fuel_kg_s)
+        self.advance(x[0], d, x_next).map(|(fuel, _)| fuel)
     }
 
-    fn signal_names(&self) -> &[&str] {
-        &["engine_torque_nm", "motor_torque_nm", "motor_power_w"]
-    }
-
-    fn record(&self, _k: usize, _x: &[f64], _u: &[f64], _w: &Sample, d: &Split, s: &mut [f64]) {
+    fn step_and_record(
+        &self,
+        _k: usize,
+        x: &[f64],
+        _u: &[f64],
+        _w: &Sample,
+        d: &Split,
+        x_next: &mut [f64],
+        s: &mut [f64],
+    ) -> Option<f64> {
+        // The battery current of the step is recorded as computed, not computed again.
+        let (fuel, ib) = self.advance(x[0], d, x_next)?;
         s[0] = d.engine_torque;
         s[1] = d.motor_torque;
         s[2] = d.motor_power_w;
+        s[3] = ib;
+        Some(fuel)
+    }
+
+    fn signal_names(&self) -> &[&str] {
+        &[
+            "engine_torque_nm",
+            "motor_torque_nm",
+            "motor_power_w",
+            "battery_current_a",
+        ]
+    }
+}
+
+impl Hev {
+    /// The state-coupled part of a step: the next SOC into `x_next`, and the fuel mass flow
+    /// (kg/s) with the battery current (A), or `None` if the battery cannot deliver.
+    fn advance(&self, soc: f64, d: &Split, x_next: &mut [f64]) -> Option<(f64, f64)> {
+        let ib = self.current(soc, d.motor_power_w)?;
+        // No Ts: hev.m assumes 1-s steps, and so does its fuel mass (kg/s summed over 1-s steps).
+        x_next[0] = soc - ib / CAPACITY_AS;
+        Some((d.fuel_kg_s, ib))
     }
 }
