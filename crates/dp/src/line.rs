@@ -104,6 +104,34 @@ impl LineStage {
     }
 }
 
+impl LineStage {
+    /// The cost-to-go at state `x` of this stage under the lines, with `v` the stage's table:
+    /// `Err(())` beyond a line (infeasible), `Ok(Some(value))` towards a line, `Ok(None)` where
+    /// the ordinary interpolation between nodes inside applies.
+    #[inline(always)]
+    pub(crate) fn value(&self, v: &[f64], x: f64) -> Result<Option<f64>, ()> {
+        if (self.lower.active && x < self.lower.state - self.tol)
+            || (self.upper.active && x > self.upper.state + self.tol)
+        {
+            return Err(());
+        }
+        Ok(self.corners(x).map(|corners| {
+            // A zero weight never touches its corner (no 0 · inf).
+            let mut acc = 0.0;
+            for (w, c) in corners {
+                if w > 0.0 {
+                    acc += w * match c {
+                        Corner::Lower => self.lower.cost,
+                        Corner::Upper => self.upper.cost,
+                        Corner::Node(i) => v[i],
+                    };
+                }
+            }
+            acc
+        }))
+    }
+}
+
 /// One end of an interpolation towards a line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Corner {
@@ -305,38 +333,13 @@ pub(crate) struct BoundaryNext<'a, N> {
     pub(crate) line: &'a LineStage,
 }
 
-impl<N: NextValue> BoundaryNext<'_, N> {
-    fn corner(&self, c: Corner) -> f64 {
-        match c {
-            Corner::Lower => self.line.lower.cost,
-            Corner::Upper => self.line.upper.cost,
-            Corner::Node(i) => self.v[i],
-        }
-    }
-}
-
 impl<N: NextValue> NextValue for BoundaryNext<'_, N> {
     #[inline(always)]
     fn eval<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next {
-        let x = xn[0];
-        let l = self.line;
-        if (l.lower.active && x < l.lower.state - l.tol)
-            || (l.upper.active && x > l.upper.state + l.tol)
-        {
-            return Next::Outside;
-        }
-        match l.corners(x) {
-            Some([(w0, c0), (w1, c1)]) => {
-                // A zero weight never touches its corner (no 0 · inf).
-                let mut v = 0.0;
-                for (w, c) in [(w0, c0), (w1, c1)] {
-                    if w > 0.0 {
-                        v += w * self.corner(c);
-                    }
-                }
-                Next::Value(v, 0.0)
-            }
-            None => self.inner.eval::<LS>(xn, cell),
+        match self.line.value(self.v, xn[0]) {
+            Err(()) => Next::Outside,
+            Ok(Some(v)) => Next::Value(v, 0.0),
+            Ok(None) => self.inner.eval::<LS>(xn, cell),
         }
     }
 

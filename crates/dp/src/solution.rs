@@ -575,8 +575,9 @@ impl<'a, M: Model> Solution<'a, M> {
         }
     }
 
-    /// The cost-to-go `V_stage(x)` at any state of the stage's grid range (interpolated; at the
-    /// final stage, the terminal cost and constraint evaluated exactly). `+inf` if infeasible.
+    /// The cost-to-go `V_stage(x)` at any state of the stage's grid range (interpolated, or
+    /// towards a boundary line's cost next to it; at the final stage, the terminal cost and
+    /// constraint evaluated exactly). `+inf` (the cap) if infeasible.
     ///
     /// # Errors
     /// [`DpError::StateOutsideGrid`] / [`DpError::NotACategory`] for a state off the grid,
@@ -595,9 +596,24 @@ impl<'a, M: Model> Solution<'a, M> {
             )
             .min(self.solver.cap));
         }
+        Ok(self.stored_value(stage, x, &cell))
+    }
+
+    /// The stored cost-to-go of stage `stage < horizon` at `x` (located in `cell`): the
+    /// boundary lines' rule where they apply, else the interpolation.
+    fn stored_value(&self, stage: usize, x: &[f64], cell: &Cell) -> f64 {
         let n = self.solver.shape.nodes;
-        let s = self.solver.slot(stage) * n;
-        Ok(self.interp(&self.solver.tables.values[s..s + n], &cell))
+        let table = &self.solver.tables.values[self.solver.slot(stage) * n..][..n];
+        if self.boundary_line(stage).is_some()
+            && let Some(line) = self.solver.lines.stages.get(stage)
+        {
+            match line.value(table, x[0]) {
+                Err(()) => return self.solver.cap,
+                Ok(Some(v)) => return v.min(self.solver.cap),
+                Ok(None) => {}
+            }
+        }
+        self.interp(table, cell)
     }
 
     /// Interpolation with the problem's [`InfiniteCorners`](crate::InfiniteCorners) rule.
@@ -762,14 +778,10 @@ impl<'a, M: Model> Solution<'a, M> {
             return Ok(());
         }
         if self.solver.has_value(stage) {
-            let n = self.solver.shape.nodes;
             let v = if stage == h {
                 self.value(stage, x)?
             } else {
-                self.interp(
-                    &self.solver.tables.values[self.solver.slot(stage) * n..][..n],
-                    &cell,
-                )
+                self.stored_value(stage, x, &cell)
             };
             if v >= self.solver.cap {
                 traj.status = Status::InitialStateInfeasible;

@@ -201,3 +201,29 @@ fn more_than_one_continuous_state_is_refused() {
     .unwrap_err();
     assert!(matches!(err, DpError::Setting { .. }), "{err}");
 }
+
+#[test]
+fn next_to_a_line_the_cost_to_go_is_interpolated_towards_its_cost() {
+    // A grid of step 1: stage 1's lower line, 0.5, lies between the infeasible node 0 and
+    // node 1. Between them the value is blended with the line's cost, never with node 0's
+    // infinity.
+    let problem = Problem::new(
+        vec![Axis::uniform("x", 0.0, 20.0, 21).unwrap()],
+        vec![Axis::uniform("u", -1.0, 1.0, 5).unwrap()],
+    )
+    .unwrap()
+    .with_final_constraint(line(INVERTED, LineGrid::Fixed))
+    .unwrap();
+    let mut solver = Solver::<Walk>::new(problem, N).unwrap();
+    let sol = solver.solve(&Walk, &[(); N], &NoTerminalCost).unwrap();
+    let (lo, _) = sol.boundary_line(1).unwrap();
+    assert!((lo.state - 0.5).abs() < 1e-12 && (lo.cost - 9.0).abs() < 1e-12);
+    assert_eq!(sol.values(1).unwrap()[0], f64::INFINITY);
+    let v1 = sol.value(1, &[1.0]).unwrap();
+    assert!(v1.is_finite());
+    for (x, w) in [(0.5, 0.0), (0.6, 0.2), (0.75, 0.5)] {
+        let v = sol.value(1, &[x]).unwrap();
+        assert!((v - ((1.0 - w) * 9.0 + w * v1)).abs() < 1e-12, "{x}: {v}");
+    }
+    assert_eq!(sol.value(1, &[0.4]).unwrap(), f64::INFINITY);
+}
