@@ -8,7 +8,7 @@ use lifedrive_powertrain::{CycleStep, St2Gear, Vehicle};
 use crate::EmsError;
 use crate::ems::Ems;
 use crate::model::{Prepared, Stepwise, stepwise_problem};
-use crate::mpc::StagePredictor;
+use crate::predicted::StagePredictor;
 use crate::settings::{MpcOptions, Weights};
 use crate::tables::{ControlLayout, Stage, StageBuilder};
 

@@ -14,13 +14,21 @@
 
 mod calibration;
 mod controller;
+mod dp;
+mod dp_accumulated;
+mod em1_only;
 mod ems;
 mod error;
+mod evaluate;
+mod greedy;
+mod mix;
 mod model;
 mod mpc;
+mod predicted;
 mod result;
 mod sensitivity;
 mod settings;
+mod strategy;
 mod tables;
 mod trips;
 
@@ -29,8 +37,11 @@ pub use calibration::{
     knobs_of, with_knobs,
 };
 pub use controller::{Command, Speed4eController};
-pub use ems::{DpSweep, Ems, Strategy};
+pub use dp::DpSweep;
+pub use ems::Ems;
 pub use error::{EmsError, Shortfall};
+pub use mix::{Gap, MixPart, TripMix};
+pub use predicted::{StageForecastError, stage_forecast_error};
 pub use result::{
     EmsResult, FlankDamages, ModeResult, PartResult, SolveTimes, StepRecord, StrategyKind,
 };
@@ -43,6 +54,7 @@ pub use settings::{
     MpcOptions, PAPER_BETA_COUNT, Prediction, ShiftCost, SpeedPrediction, StaticLimits, Weights,
     miner_name, paper_beta, paper_betas, static_name,
 };
+pub use strategy::Strategy;
 
 /// The fatigue crate's conventions and failure modes, as the settings and results name them.
 pub use lifedrive_fatigue::{FailureMode, MinerRule, StaticConvention};

@@ -1,0 +1,368 @@
+//! The predicted stages of a receding horizon: the predictor that builds the stage tables of the
+//! predicted requests (the controller's), and its forecast error on a recorded cycle.
+
+use lifedrive_mpc::{DecayTable, Forecaster, Predictor};
+use lifedrive_powertrain::{Vehicle, WheelRequest};
+
+use crate::EmsError;
+use crate::ems::Ems;
+use crate::settings::{Prediction, SpeedPrediction};
+use crate::tables::{Stage, StageBuilder, StageTables};
+
+/// Predicts the horizon's stages, tables included.
+///
+/// Stage 0 of every horizon is the current step, whose request is measured: its table is the
+/// true one. The predicted stages get their own tables, built with the same builder as the
+/// offline tables (one per-speed slice each; with the speed held, a request equal to the
+/// previous stage's reuses its table).
+pub(crate) struct StagePredictor<'a> {
+    builder: StageBuilder<'a>,
+    vehicle: &'a Vehicle,
+    mode: Mode,
+    table: DecayTable,
+    speed: SpeedPrediction,
+    /// The speed forecaster of [`Prediction::Speed`].
+    forecaster: Option<Box<dyn Forecaster + Send>>,
+    /// Recent measured speeds and the forecast (reused).
+    recent: Vec<f64>,
+    values: Vec<f64>,
+}
+
+/// The predictor's kind (the decay table and speed mode are fields, so nothing is cloned per
+/// step).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    ExpDecay,
+    PerfectPreview,
+    HoldLast,
+    /// A speed forecast, the requests derived through the road load.
+    Speed,
+}
+
+/// What the predicted stages take from the current one.
+#[derive(Debug, Clone, Copy)]
+struct Current {
+    step: usize,
+    time_s: f64,
+    dt_s: f64,
+    speed_m_s: f64,
+    grade: f64,
+    torque_nm: f64,
+}
+
+impl<'a> StagePredictor<'a> {
+    /// The predictor of `prediction`, building its tables with `builder`.
+    pub(crate) fn new(
+        builder: StageBuilder<'a>,
+        vehicle: &'a Vehicle,
+        prediction: &Prediction,
+    ) -> Result<Self, EmsError> {
+        let mut forecaster = None;
+        let (mode, table, speed) = match prediction {
+            Prediction::ExpDecay { table, speed } => (Mode::ExpDecay, table.clone(), *speed),
+            Prediction::PerfectPreview => (
+                Mode::PerfectPreview,
+                DecayTable::paper(),
+                SpeedPrediction::Hold,
+            ),
+            Prediction::HoldLast => (Mode::HoldLast, DecayTable::paper(), SpeedPrediction::Hold),
+            Prediction::Speed(spec) => {
+                let f = spec.build()?;
+                let mode = if f.is_oracle() {
+                    Mode::PerfectPreview
+                } else {
+                    Mode::Speed
+                };
+                forecaster = Some(f);
+                (mode, DecayTable::paper(), SpeedPrediction::Hold)
+            }
+        };
+        Ok(Self {
+            builder,
+            vehicle,
+            mode,
+            table,
+            speed,
+            forecaster,
+            recent: Vec::new(),
+            values: Vec::new(),
+        })
+    }
+
+    /// Operating points evaluated for the predicted stages so far.
+    pub(crate) fn operating_points(&self) -> u64 {
+        self.builder.operating_points
+    }
+
+    /// The requests of an exp-decay horizon, written into `out[1..]`.
+    fn decay(&mut self, out: &mut [Stage]) {
+        let Some((first, rest)) = out.split_first_mut() else {
+            return;
+        };
+        let current = Current {
+            step: first.step,
+            time_s: first.time_s,
+            dt_s: first.dt_s,
+            speed_m_s: first.speed_m_s,
+            grade: first.grade,
+            torque_nm: first.request.torque_nm,
+        };
+        let (table, speed) = (&self.table, self.speed);
+        let m0 = current.torque_nm;
+        let dt = current.dt_s;
+        let r = self.vehicle.wheel_radius_m;
+        let mut speed_m_s = current.speed_m_s;
+        let mut torque_nm = m0;
+        let mut previous: &Stage = first;
+        for (i, stage) in rest.iter_mut().enumerate() {
+            let ahead = i + 1;
+            if speed == SpeedPrediction::Dynamics && speed_m_s > 0.0 {
+                // Eq. (1) at zero acceleration is the resistance at this speed.
+                let resist = self
+                    .vehicle
+                    .wheel_request(speed_m_s, 0.0, current.grade)
+                    .map(|w| w.force_n)
+                    .unwrap_or(0.0);
+                let a =
+                    (torque_nm / r - resist) / (self.vehicle.mass_factor * self.vehicle.mass_kg);
+                speed_m_s = (speed_m_s + a * dt).max(0.0);
+            }
+            torque_nm = table.predict(m0, ahead, dt);
+            if speed_m_s == 0.0 {
+                torque_nm = 0.0;
+            }
+            let w = speed_m_s / r;
+            let request = WheelRequest {
+                speed_rad_s: w,
+                torque_nm,
+                power_w: torque_nm * w,
+                force_n: torque_nm / r,
+            };
+            fill_predicted(
+                &mut self.builder,
+                Ok(request),
+                (speed_m_s, current.grade),
+                previous,
+                stage,
+            );
+            stage.step = current.step + ahead;
+            stage.time_s = current.time_s + ahead as f64 * dt;
+            previous = stage;
+        }
+    }
+}
+
+/// Fills a predicted stage for `request` at `(speed, grade)`, reusing the previous stage's
+/// table for an equal request. A request that cannot be made (a non-finite forecast) or a stage
+/// that is not feasible keeps all entries infeasible, and the horizon falls back.
+fn fill_predicted(
+    builder: &mut StageBuilder<'_>,
+    request: Result<WheelRequest, lifedrive_powertrain::Error>,
+    (speed_m_s, grade): (f64, f64),
+    previous: &Stage,
+    stage: &mut Stage,
+) {
+    let dt = previous.dt_s;
+    match request {
+        Ok(request) if request == previous.request => stage.clone_from(previous),
+        Ok(request) => {
+            stage.speed_m_s = speed_m_s;
+            stage.grade = grade;
+            if builder.fill(&request, dt, stage).is_err() {
+                infeasible(stage);
+            }
+        }
+        Err(_) => {
+            stage.clone_from(previous);
+            stage.speed_m_s = speed_m_s;
+            // Never equal to a request, so no later stage reuses this table.
+            stage.request.speed_rad_s = f64::NAN;
+            infeasible(stage);
+        }
+    }
+}
+
+/// Marks every control of `stage` infeasible.
+fn infeasible(stage: &mut Stage) {
+    stage
+        .entries
+        .iter_mut()
+        .for_each(|e| *e = crate::tables::Entry::INFEASIBLE);
+}
+
+impl StagePredictor<'_> {
+    /// The stages of a speed forecast, written into `out[1..]` (`out[0]` the current stage).
+    fn speed(&mut self, known: &[Stage], out: &mut [Stage]) {
+        let Self {
+            builder,
+            vehicle,
+            forecaster,
+            recent,
+            values,
+            ..
+        } = self;
+        let (Some(current), Some(forecaster)) = (known.last(), forecaster.as_mut()) else {
+            return;
+        };
+        let Some((first, rest)) = out.split_first_mut() else {
+            return;
+        };
+        first.clone_from(current);
+        recent.clear();
+        recent.extend(known.iter().map(|s| s.speed_m_s));
+        // One value past the horizon, for the last stage's centred difference.
+        values.clear();
+        values.resize(rest.len() + 2, 0.0);
+        forecaster.forecast(recent, values);
+        let dt = current.dt_s;
+        let mut previous: &Stage = first;
+        for (i, stage) in rest.iter_mut().enumerate() {
+            let ahead = i + 1;
+            let at = |k: usize| values.get(k).copied().unwrap_or(f64::NAN);
+            let v = at(ahead).max(0.0);
+            let mut a = (at(ahead + 1) - at(ahead - 1)) / (2.0 * dt);
+            if v == 0.0 {
+                a = a.max(0.0);
+            }
+            let request = vehicle.wheel_request(v, a, current.grade);
+            fill_predicted(builder, request, (v, current.grade), previous, stage);
+            stage.step = current.step + ahead;
+            stage.time_s = current.time_s + ahead as f64 * dt;
+            previous = stage;
+        }
+    }
+}
+
+impl Predictor<Stage> for StagePredictor<'_> {
+    fn predict(&mut self, _step: usize, known: &[Stage], out: &mut [Stage]) {
+        match self.mode {
+            Mode::PerfectPreview => {
+                // An oracle sees the true stages from the current step on.
+                for (o, s) in out.iter_mut().zip(known) {
+                    o.clone_from(s);
+                }
+            }
+            Mode::HoldLast => {
+                if let Some(current) = known.last() {
+                    for (i, o) in out.iter_mut().enumerate() {
+                        o.clone_from(current);
+                        o.step = current.step + i;
+                        o.time_s = current.time_s + i as f64 * current.dt_s;
+                    }
+                }
+            }
+            Mode::ExpDecay => {
+                let Some(current) = known.last() else {
+                    return;
+                };
+                if let Some(o) = out.first_mut() {
+                    o.clone_from(current);
+                }
+                self.decay(out);
+            }
+            Mode::Speed => self.speed(known, out),
+        }
+    }
+
+    fn is_oracle(&self) -> bool {
+        self.mode == Mode::PerfectPreview
+    }
+
+    fn history(&self) -> usize {
+        self.forecaster.as_ref().map_or(1, |f| f.history().max(1))
+    }
+
+    fn reset(&mut self) {
+        if let Some(f) = self.forecaster.as_mut() {
+            f.reset();
+        }
+    }
+}
+
+/// The forecast error of a [`Prediction`] on the stages of a recorded cycle: the RMSE of the
+/// predicted stages' speed and wheel torque per step ahead, as the controller would see them.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StageForecastError {
+    /// RMSE of the step's mean speed, m/s; entry `i` is `i + 1` steps ahead.
+    pub speed_m_s: Vec<f64>,
+    /// RMSE of the requested wheel torque, N m; entry `i` is `i + 1` steps ahead.
+    pub wheel_torque_nm: Vec<f64>,
+    /// Forecasts compared at each step ahead.
+    pub samples: Vec<usize>,
+}
+
+impl StageForecastError {
+    /// The errors of several cycles pooled (the mean square error over every forecast compared,
+    /// each cycle weighted by its samples), up to the shortest `max_ahead` among them.
+    pub fn pooled(parts: &[Self]) -> Self {
+        let n = parts.iter().map(|p| p.samples.len()).min().unwrap_or(0);
+        let mut out = Self {
+            speed_m_s: vec![0.0; n],
+            wheel_torque_nm: vec![0.0; n],
+            samples: vec![0; n],
+        };
+        for i in 0..n {
+            let (mut v, mut t, mut m) = (0.0, 0.0, 0usize);
+            for p in parts {
+                let k = p.samples[i];
+                if k > 0 {
+                    v += k as f64 * p.speed_m_s[i] * p.speed_m_s[i];
+                    t += k as f64 * p.wheel_torque_nm[i] * p.wheel_torque_nm[i];
+                    m += k;
+                }
+            }
+            let rms = |s: f64| {
+                if m > 0 {
+                    (s / m as f64).sqrt()
+                } else {
+                    f64::NAN
+                }
+            };
+            out.speed_m_s[i] = rms(v);
+            out.wheel_torque_nm[i] = rms(t);
+            out.samples[i] = m;
+        }
+        out
+    }
+}
+
+/// The forecast error of `prediction` on `tables` (the stages of one recorded cycle) for
+/// `1..=max_ahead` steps ahead: the predicted stages are built exactly as [`Ems::mpc`]'s
+/// controller builds them (the causal predictors see only the measured stages so far, the perfect
+/// preview the true ones), and each stage's mean speed and requested wheel torque is compared
+/// with the true stage's. For a speed forecast the wheel torque is the road load (eqs. 1-2) of
+/// the predicted speeds; for exp-decay it is eq. (18)'s decayed torque; a held request holds
+/// both. The horizon `m_p` predicts `m_p - 1` steps ahead.
+///
+/// # Errors
+/// [`EmsError::Mpc`] for `max_ahead = 0` or empty tables, [`EmsError::Setting`] for a
+/// predictor that does not build.
+pub fn stage_forecast_error(
+    ems: &Ems,
+    tables: &StageTables,
+    prediction: &Prediction,
+    max_ahead: usize,
+) -> Result<StageForecastError, EmsError> {
+    let mut predictor =
+        StagePredictor::new(ems.builder()?, ems.powertrain().vehicle(), prediction)?;
+    let speed = |s: &Stage| s.speed_m_s;
+    let torque = |s: &Stage| s.request.torque_nm;
+    let error = lifedrive_mpc::forecast_error(
+        &mut predictor,
+        tables.stages(),
+        max_ahead,
+        &[("speed", &speed), ("wheel_torque", &torque)],
+    )?;
+    let series = |c: usize| {
+        (1..=max_ahead)
+            .map(|i| error.rmse(c, i).unwrap_or(f64::NAN))
+            .collect()
+    };
+    Ok(StageForecastError {
+        speed_m_s: series(0),
+        wheel_torque_nm: series(1),
+        samples: (1..=max_ahead)
+            .map(|i| error.samples(i).unwrap_or(0))
+            .collect(),
+    })
+}
