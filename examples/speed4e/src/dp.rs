@@ -1,11 +1,14 @@
-//! `speed4e dp`: the offline optimum of the whole cycle (eqs. 11-16).
+//! `speed4e dp`: the offline optimum of the whole cycle (eqs. 11-16), of one cycle or of several
+//! (each trip and the mix in aggregate).
 
 use std::path::PathBuf;
 
 use anyhow::Result;
-use lifedrive_ems::Weights;
+use lifedrive_ems::{EmsResult, TripMix, Weights};
+use serde::Serialize;
 
 use crate::study::{BetaArgs, ProblemArgs, Summary, print_json, write_trajectory};
+use crate::trips::{Skipped, display, ems_for, over_trips, print_skipped};
 
 /// Arguments of `dp`.
 #[derive(Debug, clap::Args)]
@@ -17,13 +20,35 @@ pub(crate) struct Args {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub(crate) json: bool,
-    /// Write the per-step trajectory to this CSV file.
+    /// Write the per-step trajectory to this CSV file (one cycle only).
     #[arg(long, value_name = "F.csv")]
     pub(crate) trajectory: Option<PathBuf>,
 }
 
+/// The JSON object of a command over several cycles.
+#[derive(Debug, Clone, Serialize)]
+pub(crate) struct TripsReport<T> {
+    /// Cycles asked for.
+    pub(crate) cycles: usize,
+    /// Each trip run, in the order given.
+    pub(crate) trips: Vec<T>,
+    /// Trips left out as unfollowable (`--on-unfollowable skip`).
+    pub(crate) skipped: Vec<Skipped>,
+    /// The trips run as one mix of driving.
+    pub(crate) aggregate: TripMix,
+    /// Threads the trips ran on (one trip per thread; each trip's DP serial).
+    pub(crate) threads: usize,
+}
+
 pub(crate) fn run(args: &Args) -> Result<()> {
     let beta = args.beta.beta()?;
+    let paths = args.problem.cycle_paths()?;
+    if paths.len() > 1 {
+        if args.trajectory.is_some() {
+            anyhow::bail!("`--trajectory` writes one cycle's steps: give one `--cycle`");
+        }
+        return run_trips(args, beta, &paths);
+    }
     let loaded = args.problem.load()?;
     let r = loaded.ems.dp(&loaded.tables, &Weights::beta(beta))?;
     if let Some(path) = &args.trajectory {
@@ -36,6 +61,81 @@ pub(crate) fn run(args: &Args) -> Result<()> {
         print_summary(&summary);
         Ok(())
     }
+}
+
+/// A result without its per-step records (what a report over many trips keeps).
+pub(crate) fn without_steps(mut r: EmsResult) -> EmsResult {
+    r.steps = Vec::new();
+    r
+}
+
+fn run_trips(args: &Args, beta: f64, paths: &[PathBuf]) -> Result<()> {
+    let (ems, threads) = ems_for(&args.problem, paths.len())?;
+    let weights = Weights::beta(beta);
+    let outcomes = over_trips(&args.problem, &ems, paths, threads, |trip| {
+        Ok(without_steps(ems.dp(&trip.tables, &weights)?))
+    })?;
+    let results: Vec<&EmsResult> = outcomes.done.iter().map(|(_, r)| r).collect();
+    let report = TripsReport {
+        cycles: paths.len(),
+        trips: results.iter().map(|r| Summary::of(r)).collect(),
+        skipped: outcomes.skipped.clone(),
+        aggregate: TripMix::of(results.iter().copied())?,
+        threads: outcomes.threads,
+    };
+    if args.json {
+        return print_json(&report);
+    }
+    out!(
+        "DP, beta {:.3e}, {} of {} cycles",
+        beta,
+        report.trips.len(),
+        report.cycles
+    );
+    out!(
+        "| trip | km | kWh/100 km | J (MJ) | D_sun | D_pinion | service life km | limiting | shifts |"
+    );
+    out!("|---|---:|---:|---:|---:|---:|---:|---|---:|");
+    for ((path, r), s) in outcomes.done.iter().zip(&report.trips) {
+        out!(
+            "| {} | {:.3} | {:.3} | {:.4} | {:.3e} | {:.3e} | {:.4e} | {} | {} |",
+            trip_name(path),
+            s.distance_km,
+            s.energy_kwh_per_100km,
+            r.objective_j / 1e6,
+            s.damage_per_cycle.st1_sun,
+            s.damage_per_cycle.st2_pinion,
+            s.service_life_km,
+            s.limiting_part,
+            s.shifts
+        );
+    }
+    print_mix_row(&report.aggregate);
+    print_skipped(&report.skipped);
+    Ok(())
+}
+
+/// A trip's short name: its file name.
+pub(crate) fn trip_name(path: &std::path::Path) -> String {
+    path.file_name()
+        .map_or_else(|| display(path), |n| n.to_string_lossy().into_owned())
+}
+
+/// The aggregate row of a trips table.
+fn print_mix_row(m: &TripMix) {
+    let flanks = m.conventions.flanks;
+    out!(
+        "| **all {} trips** | {:.3} | {:.3} | {:.4} | {:.3e} | {:.3e} | {:.4e} | {} | {} |",
+        m.trips,
+        m.distance_km,
+        m.energy_kwh_per_100km,
+        m.objective_j / 1e6,
+        m.sun.pitting.accounted(flanks),
+        m.pinion.pitting.accounted(flanks),
+        m.service_life_km,
+        m.limiting_part,
+        m.shift_count
+    );
 }
 
 /// The human-readable form of a summary.

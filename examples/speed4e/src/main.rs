@@ -15,6 +15,7 @@ macro_rules! out {
 mod dp;
 mod figures;
 mod fit;
+mod horizon;
 mod mpc;
 mod paths;
 mod plot;
@@ -23,6 +24,7 @@ mod road_load;
 mod sensitivity;
 mod study;
 mod sweep;
+mod trips;
 
 use std::io::Write;
 use std::process::ExitCode;
@@ -47,8 +49,9 @@ enum Command {
     Mpc(mpc::Args),
     /// DP at the 20 weights of eq. (20).
     SweepBeta(sweep::BetaSweepArgs),
-    /// MPC over a range of prediction horizons.
-    SweepHorizon(sweep::HorizonSweepArgs),
+    /// The horizon study: predictors x prediction horizons x weights against DP, on a cycle or
+    /// a set of trips (J, energy and life gaps, forecast errors, solve times; CSV and figures).
+    SweepHorizon(horizon::Args),
     /// The whole study: Tables 2-3, the beta sweep, baselines, Figs. 4-9, into a directory.
     Reproduce(reproduce::Args),
     /// Every fatigue convention set: recalibration, beta-sweep onset and gains, MPC against DP.
@@ -81,7 +84,7 @@ fn main() -> ExitCode {
         Command::Dp(args) => dp::run(&args),
         Command::Mpc(args) => mpc::run(&args),
         Command::SweepBeta(args) => sweep::run_beta(&args),
-        Command::SweepHorizon(args) => sweep::run_horizon(&args),
+        Command::SweepHorizon(args) => horizon::run(&args),
         Command::Reproduce(args) => reproduce::run(&args),
         Command::Sensitivity(args) => sensitivity::run(&args),
     };
@@ -156,7 +159,10 @@ mod tests {
             panic!("not reproduce");
         };
         assert_eq!(args.out.to_str(), Some("results"));
-        assert_eq!(args.problem.cycle.to_str(), Some("cycles/wltc_class3b.csv"));
+        assert_eq!(
+            args.problem.cycle,
+            [std::path::PathBuf::from("cycles/wltc_class3b.csv")]
+        );
         assert!(!args.quiet);
     }
 

@@ -294,7 +294,13 @@ pub(crate) fn run(args: &Args) -> Result<()> {
     write(&out.join("report.md"), &report)?;
     let summary = SummaryJson {
         cycle: study.loaded.cycle.name().to_owned(),
-        cycle_path: args.problem.cycle.display().to_string(),
+        cycle_path: args
+            .problem
+            .cycle
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
         vehicle_path: args.problem.vehicle.display().to_string(),
         duration_s: study.loaded.cycle.duration_s(),
         machine: m,

@@ -10,7 +10,7 @@ use lifedrive_ems::{
     BetaScaling, Bounds, Conventions, DecayTable, Ems, EmsResult, EmsSettings, FailureMode,
     FlankAccounting, MinerRule, MpcOptions, PartResult, Prediction, PredictorSpec, SpeedPrediction,
     StageTables, StaticConvention, StaticLimits, TrainedSpeed, TripSet, fit_speed_predictor,
-    paper_beta, trip_speeds,
+    paper_beta, trip_speeds, trip_split,
 };
 use lifedrive_powertrain::{DriveCycle, LoadOptions, Speed4e, Vehicle};
 use serde::Serialize;
@@ -21,9 +21,21 @@ use crate::paths::{load_cycle, load_options, resolve, warn};
 #[derive(Debug, Clone, clap::Args)]
 pub(crate) struct ProblemArgs {
     /// Drive cycle, FASTSim CSV (`time_seconds,speed_meters_per_second,grade`); `-` reads it
-    /// from standard input.
-    #[arg(long, default_value = "cycles/wltc_class3b.csv")]
-    pub(crate) cycle: PathBuf,
+    /// from standard input. Repeat it for several cycles: each is reported and the mix in
+    /// aggregate.
+    #[arg(long, default_value = "cycles/wltc_class3b.csv", action = clap::ArgAction::Append)]
+    pub(crate) cycle: Vec<PathBuf>,
+    /// A directory of cycles instead of `--cycle`: every `*.csv` in it (by name), or with
+    /// `--set` the trips of that set in its `SPLIT.tsv` (e.g. `--cycles cycles/real --set test`).
+    #[arg(long, value_name = "DIR", conflicts_with = "cycle")]
+    pub(crate) cycles: Option<PathBuf>,
+    /// The trips of `--cycles` to take: all, or the train or test set of its `SPLIT.tsv`.
+    #[arg(long, value_enum, default_value_t = SetArg::All, requires = "cycles")]
+    pub(crate) set: SetArg,
+    /// A cycle the powertrain cannot follow at some step: an error naming the cycle, the step
+    /// and the shortfall, or (`skip`) left out of the aggregate and listed with that reason.
+    #[arg(long, value_enum, default_value_t = UnfollowableArg::Error)]
+    pub(crate) on_unfollowable: UnfollowableArg,
     /// Vehicle description (RON); the machines, transmissions and gear parts are read from the
     /// same directory (`em1.ron`, `em2.ron`, `st1.ron`, `st2.ron`, `st1_sun.ron`,
     /// `st2_pinion.ron`).
@@ -41,6 +53,28 @@ pub(crate) struct ProblemArgs {
     /// each set's solves then serial.
     #[arg(long)]
     pub(crate) threads: Option<usize>,
+}
+
+/// `--set`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub(crate) enum SetArg {
+    /// Every `*.csv` of the directory.
+    All,
+    /// The `train` trips of `SPLIT.tsv` (the ones predictors are fitted on).
+    Train,
+    /// The `test` trips of `SPLIT.tsv` (never fitted on).
+    Test,
+}
+
+/// `--on-unfollowable`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub(crate) enum UnfollowableArg {
+    /// Stop with an error naming the cycle, the step and the shortfall.
+    Error,
+    /// Leave the cycle out of the aggregate and report it as skipped, with the reason.
+    Skip,
 }
 
 /// The fatigue conventions of a study (`EmsSettings::conventions`, `static_limits`).
@@ -186,25 +220,99 @@ pub(crate) struct Loaded {
 }
 
 impl ProblemArgs {
-    /// Loads the vehicle (with the maps of its directory) and the cycle and builds the tables.
+    /// Loads the vehicle (with the maps of its directory) and the one cycle and builds the
+    /// tables.
+    ///
+    /// # Errors
+    /// For several cycles: the command takes one.
     pub(crate) fn load(&self) -> Result<Loaded> {
-        let cycle_path = resolve(&self.cycle);
-        let vehicle_path = resolve(&self.vehicle);
-        let settings = EmsSettings {
-            threads: self.threads,
-            ..self.conventions.settings()
+        let paths = self.cycle_paths()?;
+        let [path] = paths.as_slice() else {
+            anyhow::bail!(
+                "{} cycles given: this command takes one `--cycle` (dp, mpc and sweep-horizon \
+                 take several)",
+                paths.len()
+            );
         };
-        let ems = load_ems(
-            &vehicle_path,
-            settings,
-            load_options(self.allow_implausible),
-        )?;
-        let cycle = load_cycle(&self.cycle)?;
-        let tables = ems
-            .stage_tables(&cycle)
-            .with_context(|| format!("{}", cycle_path.display()))?;
+        let ems = self.load_ems(self.threads)?;
+        let (cycle, tables) = load_trip(&ems, path)?;
         Ok(Loaded { ems, cycle, tables })
     }
+
+    /// The EMS of `--vehicle` under the conventions, its DP solves on `threads`.
+    pub(crate) fn load_ems(&self, threads: Option<usize>) -> Result<Ems> {
+        let settings = EmsSettings {
+            threads,
+            ..self.conventions.settings()
+        };
+        load_ems(
+            &resolve(&self.vehicle),
+            settings,
+            load_options(self.allow_implausible),
+        )
+    }
+
+    /// The cycles asked for: the `--cycle`s as given, or the trips of `--cycles` and `--set`.
+    ///
+    /// # Errors
+    /// An unreadable directory or `SPLIT.tsv`, or a directory with no cycle in it.
+    pub(crate) fn cycle_paths(&self) -> Result<Vec<PathBuf>> {
+        let Some(dir) = &self.cycles else {
+            return Ok(self.cycle.clone());
+        };
+        let dir = resolve(dir);
+        let paths: Vec<PathBuf> = match self.set {
+            SetArg::All => {
+                let mut paths = Vec::new();
+                for entry in std::fs::read_dir(&dir)
+                    .with_context(|| format!("{}: cannot read the directory", dir.display()))?
+                {
+                    let path = entry
+                        .with_context(|| format!("{}: cannot read the directory", dir.display()))?
+                        .path();
+                    if path.extension().is_some_and(|e| e == "csv") {
+                        paths.push(path);
+                    }
+                }
+                paths.sort();
+                paths
+            }
+            SetArg::Train | SetArg::Test => {
+                let set = if self.set == SetArg::Train {
+                    TripSet::Train
+                } else {
+                    TripSet::Test
+                };
+                trip_split(&dir)?
+                    .into_iter()
+                    .filter(|(_, s)| *s == set)
+                    .map(|(p, _)| p)
+                    .collect()
+            }
+        };
+        if paths.is_empty() {
+            anyhow::bail!(
+                "{}: no cycle (`*.csv`) in the directory{}",
+                dir.display(),
+                match self.set {
+                    SetArg::All => "",
+                    SetArg::Train => " of the train set",
+                    SetArg::Test => " of the test set",
+                }
+            );
+        }
+        Ok(paths)
+    }
+}
+
+/// Reads the cycle at `path` (`-`: standard input) and builds its stage tables; an error names
+/// the file.
+pub(crate) fn load_trip(ems: &Ems, path: &Path) -> Result<(DriveCycle, StageTables)> {
+    let cycle = load_cycle(path)?;
+    let tables = ems
+        .stage_tables(&cycle)
+        .with_context(|| format!("{}", resolve(path).display()))?;
+    Ok((cycle, tables))
 }
 
 /// The EMS of a vehicle file, with the other components from its directory.
@@ -428,6 +536,10 @@ pub(crate) struct MpcSummary {
     /// command computed it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub(crate) speed_rmse_m_s: Option<Vec<f64>>,
+    /// RMSE of the predicted stages' wheel torque on this cycle per step ahead, N m (the road
+    /// load of the predicted speed, or the predictor's own torque), where computed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub(crate) wheel_torque_rmse_nm: Option<Vec<f64>>,
 }
 
 impl MpcSummary {
@@ -450,6 +562,7 @@ impl MpcSummary {
             control_horizon: options.control_horizon,
             predictor,
             speed_rmse_m_s: None,
+            wheel_torque_rmse_nm: None,
             real_time_factor: if duration_s > 0.0 {
                 r.runtime_s / duration_s
             } else {

@@ -1,46 +1,17 @@
-//! `speed4e sweep-beta` (DP at the 20 weights of eq. 20) and `speed4e sweep-horizon` (MPC over a
-//! range of prediction horizons).
+//! `speed4e sweep-beta` (DP at the 20 weights of eq. 20), and the MPC horizon sweep of one
+//! predictor that `reproduce` runs.
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 use lifedrive_ems::{DpSweep, MpcOptions, PAPER_BETA_COUNT, Weights, paper_beta};
 use serde::Serialize;
 
-use crate::study::{
-    BetaArgs, MpcSummary, PredictorArg, ProblemArgs, Summary, print_json, progress,
-};
+use crate::study::{MpcSummary, PredictorArg, ProblemArgs, Summary, print_json, progress};
 
 /// Arguments of `sweep-beta`.
 #[derive(Debug, clap::Args)]
 pub(crate) struct BetaSweepArgs {
     #[command(flatten)]
     pub(crate) problem: ProblemArgs,
-    /// Print a JSON array instead of a table.
-    #[arg(long)]
-    pub(crate) json: bool,
-    /// No progress bar.
-    #[arg(long)]
-    pub(crate) quiet: bool,
-}
-
-/// Arguments of `sweep-horizon`.
-#[derive(Debug, clap::Args)]
-pub(crate) struct HorizonSweepArgs {
-    #[command(flatten)]
-    pub(crate) problem: ProblemArgs,
-    #[command(flatten)]
-    pub(crate) beta: BetaArgs,
-    /// First prediction horizon `m_p`.
-    #[arg(long, default_value_t = 5)]
-    pub(crate) from: usize,
-    /// Last prediction horizon `m_p` (included).
-    #[arg(long, default_value_t = 15)]
-    pub(crate) to: usize,
-    /// Control horizon `m_c`.
-    #[arg(long, default_value_t = 1)]
-    pub(crate) control_horizon: usize,
-    /// How the wheel request over the horizon is predicted.
-    #[arg(long, value_enum, default_value_t = PredictorArg::ExpDecay)]
-    pub(crate) predictor: PredictorArg,
     /// Print a JSON array instead of a table.
     #[arg(long)]
     pub(crate) json: bool,
@@ -134,53 +105,4 @@ pub(crate) fn horizon_sweep(
     }
     bar.finish_and_clear();
     Ok(out)
-}
-
-pub(crate) fn run_horizon(args: &HorizonSweepArgs) -> Result<()> {
-    if args.from == 0 || args.from > args.to {
-        bail!(
-            "`--from` = {} and `--to` = {} are invalid: expected 1 <= from <= to",
-            args.from,
-            args.to
-        );
-    }
-    let beta = args.beta.beta()?;
-    let p = match (args.beta.beta, args.beta.p) {
-        (Some(_), _) => None,
-        (None, p) => Some(p.unwrap_or(14)),
-    };
-    let loaded = args.problem.load()?;
-    let horizons: Vec<usize> = (args.from..=args.to).collect();
-    let sweep = horizon_sweep(
-        &loaded,
-        beta,
-        &horizons,
-        args.control_horizon,
-        args.predictor,
-        args.quiet,
-    )?;
-    let rows: Vec<Swept<&MpcSummary>> = sweep.iter().map(|(_, s)| Swept { p, run: s }).collect();
-    if args.json {
-        return print_json(&rows);
-    }
-    out!(
-        "| m_p | kWh/100 km | D_sun | D_pinion | service life km | limiting | shifts | runtime ms | real-time factor |"
-    );
-    out!("|---|---|---|---|---|---|---|---|---|");
-    for row in rows {
-        let s = row.run;
-        out!(
-            "| {} | {:.3} | {:.3e} | {:.3e} | {:.4e} | {} | {} | {:.1} | {:.2e} |",
-            s.horizon,
-            s.base.energy_kwh_per_100km,
-            s.base.damage_per_cycle.st1_sun,
-            s.base.damage_per_cycle.st2_pinion,
-            s.base.service_life_km,
-            s.base.limiting_part,
-            s.base.shifts,
-            s.base.runtime_s * 1e3,
-            s.real_time_factor
-        );
-    }
-    Ok(())
 }

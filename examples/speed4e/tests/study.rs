@@ -151,10 +151,179 @@ fn sweeps_print_arrays_with_p() {
     let rows = v.as_array().unwrap();
     assert_eq!(rows.len(), 3);
     for (i, row) in rows.iter().enumerate() {
-        check_run(row, "mpc");
         assert_eq!(row["horizon"], i + 2);
         assert_eq!(row["p"], 14);
+        assert_eq!(row["predictor"], "exp-decay");
+        assert_eq!(row["mpc"]["trips"], 1);
+        // The DP optimum is never beaten on its own objective.
+        assert!(row["gap_to_dp"]["objective"].as_f64().unwrap() >= 0.0);
+        assert_eq!(row["speed_rmse_m_s"].as_array().unwrap().len(), i + 1);
+        assert_eq!(row["wheel_torque_rmse_nm"].as_array().unwrap().len(), i + 1);
+        assert!(row["solve_time_us"]["p99"].as_f64().unwrap() > 0.0);
+        assert!(row.get("trips").is_none(), "one cycle has no per-trip list");
     }
+}
+
+const TRIPS: &str = "examples/speed4e/tests/fixtures/trips";
+
+fn f(v: &serde_json::Value) -> f64 {
+    v.as_f64().unwrap()
+}
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * a.abs().max(b.abs())
+}
+
+#[test]
+fn several_cycles_are_reported_per_trip_and_as_one_mix() {
+    let v = json(&["dp", "--cycle", SHORT, "--cycle", SHORT, "--json"]);
+    let trips = v["trips"].as_array().unwrap();
+    assert_eq!(trips.len(), 2);
+    for t in trips {
+        check_run(t, "dp");
+    }
+    let (t, a) = (&trips[0], &v["aggregate"]);
+    assert_eq!(a["trips"], 2);
+    assert!(close(f(&a["distance_km"]), 2.0 * f(&t["distance_km"])));
+    // The same trip twice: the same energy per km, and damage adds as distance does.
+    assert!(close(
+        f(&a["energy_kwh_per_100km"]),
+        f(&t["energy_kwh_per_100km"])
+    ));
+    assert!(close(f(&a["service_life_km"]), f(&t["service_life_km"])));
+    assert_eq!(v["skipped"].as_array().unwrap().len(), 0);
+}
+
+#[test]
+fn an_unfollowable_trip_is_an_error_naming_it_or_skipped_and_listed() {
+    check_bad(
+        &["dp", "--cycles", TRIPS, "--set", "test"],
+        &[
+            "steep.csv",
+            "step 4",
+            "cannot follow",
+            "--on-unfollowable skip",
+        ],
+    );
+    let v = json(&[
+        "dp",
+        "--cycles",
+        TRIPS,
+        "--set",
+        "test",
+        "--on-unfollowable",
+        "skip",
+        "--json",
+    ]);
+    assert_eq!(v["cycles"], 2);
+    assert_eq!(v["trips"].as_array().unwrap().len(), 1);
+    let skipped = v["skipped"].as_array().unwrap();
+    assert_eq!(skipped.len(), 1);
+    assert!(skipped[0]["path"].as_str().unwrap().ends_with("steep.csv"));
+    assert!(skipped[0]["reason"].as_str().unwrap().contains("step 4"));
+    assert_eq!(v["aggregate"]["trips"], 1);
+    // Every csv of the directory: the train trip too.
+    let all = json(&[
+        "dp",
+        "--cycles",
+        TRIPS,
+        "--on-unfollowable",
+        "skip",
+        "--json",
+    ]);
+    assert_eq!(all["trips"].as_array().unwrap().len(), 2);
+    check_bad(
+        &["dp", "--cycles", "examples/speed4e/src"],
+        &["examples/speed4e/src", "no cycle"],
+    );
+}
+
+#[test]
+fn mpc_over_trips_gives_the_gap_to_dp_and_the_same_bits_on_any_thread_count() {
+    let run = |threads: &str| {
+        json(&[
+            "mpc",
+            "--cycles",
+            TRIPS,
+            "--on-unfollowable",
+            "skip",
+            "--horizon",
+            "3",
+            "--threads",
+            threads,
+            "--json",
+        ])
+    };
+    let (one, two) = (run("1"), run("2"));
+    assert_eq!((&one["threads"], &two["threads"]), (&1.into(), &2.into()));
+    for key in ["mpc", "dp", "gap_to_dp", "forecast"] {
+        assert_eq!(one["against_dp"][key], two["against_dp"][key], "{key}");
+    }
+    let trips = one["trips"].as_array().unwrap();
+    assert_eq!(trips.len(), 2);
+    for (t, name) in trips.iter().zip(["a", "b"]) {
+        for (run, strategy) in [(&t["mpc"], "mpc"), (&t["dp"], "dp")] {
+            for k in KEYS {
+                assert!(run.get(k).is_some(), "`{k}` missing in {run}");
+            }
+            assert_eq!(run["strategy"], strategy);
+            assert_eq!(run["cycle"], name);
+        }
+        assert!(f(&t["gap_to_dp"]["objective"]) >= 0.0);
+    }
+    assert!(f(&one["against_dp"]["gap_to_dp"]["objective"]) >= 0.0);
+    assert_eq!(
+        one["against_dp"]["forecast"]["wheel_torque_nm"]
+            .as_array()
+            .unwrap()
+            .len(),
+        2
+    );
+}
+
+#[test]
+fn the_horizon_study_writes_its_tables_and_figures() {
+    let dir = std::env::temp_dir().join(format!("speed4e-horizon-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let v = json(&[
+        "sweep-horizon",
+        "--cycles",
+        TRIPS,
+        "--on-unfollowable",
+        "skip",
+        "--predictor",
+        "hold,perfect",
+        "--horizons",
+        "2,4",
+        "--p",
+        "1,14",
+        "--quiet",
+        "--out",
+        dir.to_str().unwrap(),
+        "--json",
+    ]);
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), 8, "2 weights x 2 predictors x 2 horizons");
+    for row in rows {
+        assert_eq!(row["trips"].as_array().unwrap().len(), 2);
+        assert!(f(&row["gap_to_dp"]["objective"]) >= 0.0);
+        if row["predictor"] == "perfect" {
+            assert_eq!(row["speed_rmse_m_s"][0], 0.0);
+            assert_eq!(row["wheel_torque_rmse_nm"][0], 0.0);
+        }
+    }
+    let csv = std::fs::read_to_string(dir.join("horizon_study.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 9);
+    let forecast = std::fs::read_to_string(dir.join("horizon_forecast.csv")).unwrap();
+    assert_eq!(forecast.lines().count(), 1 + 2 * 3);
+    for fig in ["horizon_gap.svg", "horizon_runtime.svg"] {
+        let svg = std::fs::read_to_string(dir.join(fig)).unwrap();
+        assert!(
+            svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
+            "{fig}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// Exit code 1, nothing on stdout, one line on stderr containing every word.
