@@ -19,7 +19,7 @@ use crate::tables::{ControlLayout, Stage, StageBuilder, StageTables};
 /// Holds the powertrain, the two gear parts of eq. (14) (the sun of ST1's first stage and the
 /// pinion of ST2's first stage) and the discretisation. [`Ems::stage_tables`] computes
 /// everything that depends only on (stage, control) once; every strategy then runs on the
-/// tables with its own [`Weights`].
+/// tables with its own [`Weights`](crate::Weights).
 #[derive(Debug, Clone)]
 pub struct Ems {
     pub(crate) powertrain: Speed4e,

@@ -424,13 +424,13 @@ fn print_table(rows: &[Row], names: &[String], skipped: &[Skipped], threads: usi
         if names.len() == 1 { "cycle" } else { "trips" }
     );
     out!(
-        "| beta | predictor | m_p | kWh/100 km | service life km | J gap % | energy gap % | life gap % | speed RMSE m/s (m_p-1 ahead) | torque RMSE N m | solve us mean | p99 | fallbacks |"
+        "| beta | predictor | m_p | kWh/100 km | service life km | J gap % | energy gap % | life gap % | speed RMSE m/s (m_p-1 ahead) | torque RMSE N m | solve us median | mean | p99 | fallbacks |"
     );
-    out!("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    out!("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in rows {
         let last = |v: &[f64]| v.last().copied().unwrap_or(0.0);
         out!(
-            "| {:.0e} | {} | {} | {:.3} | {:.4e} | {:+.4} | {:+.3} | {:+.2} | {:.3} | {:.1} | {:.1} | {:.1} | {} |",
+            "| {:.0e} | {} | {} | {:.3} | {:.4e} | {:+.4} | {:+.3} | {:+.2} | {:.3} | {:.1} | {:.1} | {:.1} | {:.1} | {} |",
             r.beta,
             r.predictor.name(),
             r.horizon,
@@ -441,6 +441,7 @@ fn print_table(rows: &[Row], names: &[String], skipped: &[Skipped], threads: usi
             100.0 * r.gap_to_dp.service_life,
             last(&r.speed_rmse_m_s),
             last(&r.wheel_torque_rmse_nm),
+            r.solve_time_us.median,
             r.solve_time_us.mean,
             r.solve_time_us.p99,
             r.fallbacks
@@ -623,10 +624,10 @@ fn runtime_figure(
     figure((1500, 420), 1, 3, |i, area| match i {
         0 => chart(
             area,
-            "Controller time per solve (mean)",
+            "Controller time per solve (median)",
             &Axis::linear("prediction horizon m_p"),
-            &Axis::linear("time per solve, us"),
-            &lines(rows, beta, |r| r.solve_time_us.mean),
+            &Axis::linear("median time per solve, us"),
+            &lines(rows, beta, |r| r.solve_time_us.median),
             UpperLeft,
         ),
         1 => chart(
