@@ -91,9 +91,11 @@ pub(crate) fn over_trips<T: Send>(
         match r {
             Ok(t) => done.push((path.clone(), t)),
             Err(e) if args.on_unfollowable == UnfollowableArg::Skip && is_unfollowable(&e) => {
+                let line = crate::one_line(&e);
+                let prefix = format!("{}: ", crate::paths::resolve(path).display());
                 skipped.push(Skipped {
                     path: display(path),
-                    reason: crate::one_line(&e),
+                    reason: line.strip_prefix(&prefix).unwrap_or(&line).to_owned(),
                 });
             }
             Err(e) => {
