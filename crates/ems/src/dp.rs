@@ -1,6 +1,7 @@
-//! The offline optimum: DP over the whole cycle with the stepwise cost (eqs. 11-16). Every DP
-//! of the stepwise problem in this crate runs through [`DpSweep`] (one reusable workspace):
-//! [`Ems::dp`], [`Ems::dp_sweep`] and the calibration's runs.
+//! The offline optimum: DP over the whole cycle with the stepwise cost (eqs. 11-16). Every
+//! whole-cycle DP of the stepwise problem in this crate runs through [`DpSweep`] (one reusable
+//! workspace): [`Ems::dp`], [`Ems::dp_sweep`] and the calibration's runs (the MPC's horizon DPs
+//! run inside `lifedrive-mpc`).
 
 use std::time::Instant;
 
