@@ -36,7 +36,7 @@ pub use result::{
 };
 pub use sensitivity::{
     CauchySchwarz, Gain, PAPER_BETA14_GAIN_PCT, Recalibration, SensitivityOptions, SetOutcome,
-    closest_to_paper, convention_sets, sensitivity, sensitivity_set,
+    closest_to_paper, convention_sets, sensitivity, sensitivity_set, sensitivity_threads,
 };
 pub use settings::{
     AccumulatedSettings, BetaScaling, Conventions, DamageMeasure, EmsSettings, FlankAccounting,

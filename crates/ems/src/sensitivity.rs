@@ -309,19 +309,62 @@ pub fn sensitivity_set(
     })
 }
 
-/// [`sensitivity_set`] for every set of `sets`, in order, on one thread.
+/// The threads [`sensitivity`] spreads `sets` convention sets over: the EMS settings' thread
+/// count ([`crate::EmsSettings::resolved_threads`]), at most one per set.
+pub fn sensitivity_threads(ems: &Ems, sets: usize) -> usize {
+    ems.settings().resolved_threads().clamp(1, sets.max(1))
+}
+
+/// [`sensitivity_set`] for every set of `sets`, in order, on [`sensitivity_threads`] threads:
+/// the sets are independent, each thread takes every `threads`-th set and the order is kept.
+/// On more than one thread each set's DP solves run serially, so the study uses the threads
+/// it was given and no more (a stepwise DP stage has too little work to pay for a split:
+/// `docs/benchmarks.md`). The outcomes do not depend on the thread count.
 ///
 /// # Errors
-/// As [`sensitivity_set`].
+/// As [`sensitivity_set`] (the first set's error, in order).
 pub fn sensitivity(
     ems: &Ems,
     cycle: &DriveCycle,
     sets: &[Conventions],
     options: &SensitivityOptions,
 ) -> Result<Vec<SetOutcome>, EmsError> {
-    sets.iter()
-        .map(|&c| sensitivity_set(ems, cycle, c, options))
-        .collect()
+    let threads = sensitivity_threads(ems, sets.len());
+    if threads == 1 {
+        return sets
+            .iter()
+            .map(|&c| sensitivity_set(ems, cycle, c, options))
+            .collect();
+    }
+    let serial = ems.with_settings(crate::EmsSettings {
+        threads: Some(1),
+        ..ems.settings().clone()
+    })?;
+    let run = |c: Conventions| sensitivity_set(&serial, cycle, c, options);
+    let mut done: Vec<(usize, Result<SetOutcome, EmsError>)> = Vec::with_capacity(sets.len());
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..threads)
+            .map(|t| {
+                let run = &run;
+                scope.spawn(move || {
+                    (t..sets.len())
+                        .step_by(threads)
+                        .map(|i| (i, run(sets[i])))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        for h in handles {
+            match h.join() {
+                Ok(part) => done.extend(part),
+                // A panic is a bug, not an outcome: it goes on unwinding in the caller.
+                Err(payload) => std::panic::resume_unwind(payload),
+            }
+        }
+    });
+    // Every index is exactly one thread's: sorted, they are the sets in order.
+    done.sort_by_key(|(i, _)| *i);
+    done.into_iter().map(|(_, r)| r).collect()
 }
 
 /// The index of the outcome closest to the paper's `beta_14` point.

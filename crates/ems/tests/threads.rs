@@ -100,3 +100,30 @@ fn threads_are_read_from_ron_and_default_to_the_ambient_pool() {
     assert_eq!(d.threads, None);
     assert!(d.resolved_threads() >= 1);
 }
+
+#[test]
+fn the_sensitivity_study_gives_the_same_outcomes_in_order_on_one_and_two_threads() {
+    use lifedrive_ems::{SensitivityOptions, convention_sets, sensitivity, sensitivity_threads};
+    // Three sets on the short cycle: the second thread takes the middle one.
+    let sets: Vec<_> = convention_sets().into_iter().step_by(5).take(3).collect();
+    let cycle = common::short_cycle();
+    let options = SensitivityOptions::default();
+    let on = |threads: usize| {
+        let e = ems()
+            .with_settings(EmsSettings {
+                threads: Some(threads),
+                ..EmsSettings::default()
+            })
+            .unwrap();
+        assert_eq!(sensitivity_threads(&e, sets.len()), threads);
+        sensitivity(&e, &cycle, &sets, &options).unwrap()
+    };
+    let serial = on(1);
+    let parallel = on(2);
+    assert_eq!(serial.len(), sets.len());
+    for ((s, p), c) in serial.iter().zip(&parallel).zip(&sets) {
+        assert_eq!(s.conventions, *c, "in the order of the sets");
+        // Debug text, so that a NaN gain (an infinite life at both weights) compares equal.
+        assert_eq!(format!("{s:?}"), format!("{p:?}"), "{}", c.label());
+    }
+}

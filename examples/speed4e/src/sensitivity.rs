@@ -6,8 +6,8 @@ use std::time::Instant;
 
 use anyhow::Result;
 use lifedrive_ems::{
-    Conventions, SensitivityOptions, SetOutcome, closest_to_paper, convention_sets, miner_name,
-    sensitivity_set, static_name,
+    SensitivityOptions, SetOutcome, closest_to_paper, convention_sets, miner_name, sensitivity,
+    sensitivity_threads, static_name,
 };
 
 use crate::study::{Loaded, ProblemArgs, print_json};
@@ -31,64 +31,14 @@ pub(crate) struct Sensitivity {
 }
 
 /// Runs every convention set of [`convention_sets`] on the EMS settings' threads (`--threads`,
-/// default all cores): the sets are independent, each thread takes every `threads`-th set and
-/// the order is kept. On more than one thread each set's DP solves run serially, so the
-/// command uses the threads it was given and no more (a stepwise DP stage has too little work
-/// to pay for a split: `docs/benchmarks.md`).
+/// default all cores) with [`sensitivity`], which spreads the independent sets over them and
+/// keeps their order.
 pub(crate) fn compute(loaded: &Loaded) -> Result<Sensitivity> {
     let started = Instant::now();
     let sets = convention_sets();
     let options = SensitivityOptions::default();
-    let threads = loaded
-        .ems
-        .settings()
-        .resolved_threads()
-        .clamp(1, sets.len());
-    let ems = if threads > 1 {
-        loaded.ems.with_settings(lifedrive_ems::EmsSettings {
-            threads: Some(1),
-            ..loaded.ems.settings().clone()
-        })?
-    } else {
-        loaded.ems.clone()
-    };
-    let run = |c: Conventions| sensitivity_set(&ems, &loaded.cycle, c, &options);
-    let mut slots: Vec<Option<Result<SetOutcome, lifedrive_ems::EmsError>>> =
-        (0..sets.len()).map(|_| None).collect();
-    if threads == 1 {
-        for (slot, &c) in slots.iter_mut().zip(&sets) {
-            *slot = Some(run(c));
-        }
-    } else {
-        std::thread::scope(|scope| {
-            let handles: Vec<_> = (0..threads)
-                .map(|t| {
-                    let sets = &sets;
-                    let run = &run;
-                    scope.spawn(move || {
-                        (t..sets.len())
-                            .step_by(threads)
-                            .map(|i| (i, run(sets[i])))
-                            .collect::<Vec<_>>()
-                    })
-                })
-                .collect();
-            for h in handles {
-                if let Ok(done) = h.join() {
-                    for (i, r) in done {
-                        slots[i] = Some(r);
-                    }
-                }
-            }
-        });
-    }
-    let mut outcomes = Vec::with_capacity(sets.len());
-    for (slot, c) in slots.into_iter().zip(&sets) {
-        match slot {
-            Some(r) => outcomes.push(r?),
-            None => anyhow::bail!("convention set {} did not finish", c.label()),
-        }
-    }
+    let threads = sensitivity_threads(&loaded.ems, sets.len());
+    let outcomes = sensitivity(&loaded.ems, &loaded.cycle, &sets, &options)?;
     let closest = closest_to_paper(&outcomes);
     Ok(Sensitivity {
         outcomes,
