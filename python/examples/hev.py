@@ -112,14 +112,15 @@ def cycle():
 
 
 # The final-constraint methods, as the Rust example (crates/dp/examples/dpm_hev) and
-# `lifedrive.dp.hev_rust` name them, with the forward pass each simulates with (the Rust one's
-# "dpm_preset_hard", DPM's interpolated policy, needs off-grid controls: Rust models only).
+# `lifedrive.dp.hev_rust` name them, with the forward pass each simulates with
+# ("dpm_preset_hard" is DPM's `none` with its interpolated policy, as in dpm.m).
 FORWARD = {
     "level_set": "value",
     "level_set_strict": "value",
     "dpm_myinf": "value",
     "hard": "value",
     "dpm_preset_level_set": "value",
+    "dpm_preset_hard": "interpolated_policy",
     "dpm_preset_hard_value": "value",
 }
 

@@ -24,27 +24,15 @@ The options of the Rust crate: continuous (uniform or grid) and categorical axes
 or DPM's finite infeasibility, renormalised interpolation, full or policy-only storage, hard,
 penalty and level-set final constraints, value- and policy-based forward passes, and DPM's
 preset (``Problem(..., preset="dpm", infeasibility_penalty=MyInf)``, ``terminal``,
-``level_set_variant``). DPM's interpolated-policy forward pass (``"interpolated_policy"``)
-applies controls off the control grid, which a cached numpy model cannot evaluate: it runs for
-the Rust reference models (:func:`two_tanks_rust`, :func:`hev_rust`) only.
+``level_set_variant``), and DPM's interpolated-policy forward pass (``"interpolated_policy"``):
+it applies controls off the control grid, so the forward pass calls the model at the actual
+state with that one control (``u[j]`` of shape ``(1, 1)``); whether it is feasible is known only
+then, so an interpolated control the model rules out at the initial state is reported as
+``no_feasible_control`` at stage 0 (a Rust model that rules it out in ``prepare`` gives
+``initial_state_infeasible``).
 """
 
-from . import errors as _errors
-from ._lifedrive import Axis, DpResult, FinalConstraint, Problem, hev_rust, two_tanks_rust
-from ._lifedrive import solve as _solve
-
-
-def solve(model, problem, horizon, x0, *, inputs=None, forward="value"):
-    """Solves ``problem`` over ``horizon`` stages for a vectorised model and simulates from
-    ``x0``; ``forward`` is ``"value"`` or ``"policy"`` (see the module docs)."""
-    if forward == "interpolated_policy":
-        raise _errors.InputError(
-            "`forward` is \"interpolated_policy\": DPM's interpolated policy applies controls "
-            "off the control grid, which a Python model's cached stage tables cannot evaluate; "
-            "use \"value\" or \"policy\" (the Rust models two_tanks_rust and hev_rust take it)"
-        )
-    return _solve(model, problem, horizon, x0, inputs=inputs, forward=forward)
-
+from ._lifedrive import Axis, DpResult, FinalConstraint, Problem, hev_rust, solve, two_tanks_rust
 
 __all__ = [
     "Axis",

@@ -331,23 +331,31 @@ struct StageTable {
     control_ok: Vec<bool>,
 }
 
-/// What [`PyModel::prepare`] hands to [`PyModel::step`]: the stage table and the control index.
+/// What [`PyModel::prepare`] hands to [`PyModel::step`]: the stage table and the control index,
+/// or (forward pass only) a control off the grid.
 #[derive(Default)]
 pub(crate) struct StageRef {
     table: Option<Arc<StageTable>>,
     control: usize,
+    /// A control off the control grid (DPM's interpolated policy); empty for a grid control.
+    off_grid_u: Vec<f64>,
 }
 
-/// The model outputs at one off-grid state (forward pass): one row of every control.
+/// The model outputs at one off-grid state (forward pass): one row of every control, or of the
+/// one off-grid control `u`.
 struct Row {
     stage: usize,
     x: Vec<f64>,
+    /// The off-grid control the row holds; empty: the row holds the whole control grid.
+    u: Vec<f64>,
     cost: Out,
     next: Vec<Out>,
 }
 
 /// A vectorised Python model behind the engine's [`Model`] trait.
 struct PyModel {
+    /// This model's id in the node cache.
+    id: u64,
     fun: Py<PyAny>,
     ns: usize,
     n_nodes: usize,
@@ -369,6 +377,19 @@ struct PyModel {
     /// Nanoseconds spent in the Python model (and converting its arrays).
     python_ns: AtomicU64,
 }
+
+/// States of at most this many axes have their node lookup cached ([`PyModel::node_cached`]).
+const CACHED_STATES: usize = 4;
+
+thread_local! {
+    /// The last `(model id, state, node)` a thread looked up.
+    static LAST_NODE: std::cell::Cell<(u64, [f64; CACHED_STATES], Option<usize>)> =
+        const { std::cell::Cell::new((0, [f64::NAN; CACHED_STATES], None)) };
+}
+
+/// Ids of the models (never 0, the empty cache's), so that a cache entry of one solve is never
+/// read by another.
+static MODEL_IDS: AtomicU64 = AtomicU64::new(1);
 
 /// How to find a value's index on one axis: O(1) on a uniform axis, binary search otherwise.
 struct Lookup {
@@ -478,6 +499,7 @@ impl PyModel {
             .map(|(a, &s)| Lookup::new(a, s))
             .collect();
         Ok(Self {
+            id: MODEL_IDS.fetch_add(1, Ordering::Relaxed),
             fun,
             ns: state_points.len(),
             n_nodes,
@@ -527,18 +549,40 @@ impl PyModel {
         Some(n)
     }
 
+    /// [`PyModel::node`], remembered per thread for the last state: the engine steps every
+    /// control of a node in a row, so the lookup runs once per node, not once per evaluation.
+    #[inline]
+    fn node_cached(&self, x: &[f64]) -> Option<usize> {
+        if x.len() > CACHED_STATES {
+            return self.node(x);
+        }
+        LAST_NODE.with(|last| {
+            let (id, key, node) = last.get();
+            if id == self.id && key.get(..x.len()) == Some(x) {
+                return node;
+            }
+            let node = self.node(x);
+            let mut key = [f64::NAN; CACHED_STATES];
+            key[..x.len()].copy_from_slice(x);
+            last.set((self.id, key, node));
+            node
+        })
+    }
+
     /// Calls the model on `x` (arrays of `rows` rows) and the control grid; returns the costs
     /// (`+inf` where infeasible) and next states, row-major `[row][control]`.
+    /// `u`: `None` for the control grid, or arrays of shape `(1, 1)` for one off-grid control.
     fn call(
         &self,
         py: Python<'_>,
         stage: usize,
         x: Vec<Py<PyAny>>,
         rows: usize,
+        u: Option<Vec<Py<PyAny>>>,
     ) -> PyResult<(Out, Vec<Out>)> {
         self.python_calls.fetch_add(1, Ordering::Relaxed);
         let started = std::time::Instant::now();
-        let out = self.call_inner(py, stage, x, rows);
+        let out = self.call_inner(py, stage, x, rows, u);
         let ns = u64::try_from(started.elapsed().as_nanos()).unwrap_or(u64::MAX);
         self.python_ns.fetch_add(ns, Ordering::Relaxed);
         out
@@ -550,10 +594,15 @@ impl PyModel {
         stage: usize,
         x: Vec<Py<PyAny>>,
         rows: usize,
+        u: Option<Vec<Py<PyAny>>>,
     ) -> PyResult<(Out, Vec<Out>)> {
         let w = self.inputs.get(stage).cloned().unwrap_or_default();
         let xs = PyTuple::new(py, x)?;
-        let us = PyTuple::new(py, self.grid_u.iter().map(|a| a.clone_ref(py)))?;
+        let n_ctrl = if u.is_some() { 1 } else { self.n_ctrl };
+        let us = match u {
+            Some(u) => PyTuple::new(py, u)?,
+            None => PyTuple::new(py, self.grid_u.iter().map(|a| a.clone_ref(py)))?,
+        };
         let ws = PyTuple::new(py, w)?;
         let out = self.fun.bind(py).call1((stage, xs, us, ws))?;
         let context = |what: &str| format!("the model at stage {stage}: {what}");
@@ -574,7 +623,7 @@ impl PyModel {
                 )),
             ));
         }
-        let shape = (rows, self.n_ctrl);
+        let shape = (rows, n_ctrl);
         let infeasible = out.get_item(2)?;
         let cost = if infeasible.is_none() {
             table(py, &out.get_item(1)?, shape, "cost", stage)?
@@ -588,7 +637,7 @@ impl PyModel {
             }
             Out {
                 data: cost,
-                row_stride: self.n_ctrl,
+                row_stride: n_ctrl,
                 col_stride: 1,
             }
         };
@@ -627,7 +676,7 @@ impl PyModel {
     fn stage_table(&self, stage: usize) -> PyResult<Arc<StageTable>> {
         Python::attach(|py| {
             let x = self.grid_x.iter().map(|a| a.clone_ref(py)).collect();
-            let (cost, next) = self.call(py, stage, x, self.n_nodes)?;
+            let (cost, next) = self.call(py, stage, x, self.n_nodes, None)?;
             let mut control_ok = vec![false; self.n_ctrl];
             let rows = if cost.row_stride == 0 {
                 1
@@ -648,20 +697,40 @@ impl PyModel {
         })
     }
 
-    /// The outputs at an off-grid state (forward pass), one model call per stage and state.
-    fn off_grid(&self, stage: usize, x: &[f64], c: usize, x_next: &mut [f64]) -> Option<f64> {
+    /// The outputs at an off-grid state (forward pass), one model call per stage and state: on
+    /// the whole control grid (control `c`), or at the one off-grid control `u` if it is not
+    /// empty (DPM's interpolated policy).
+    fn off_grid(
+        &self,
+        stage: usize,
+        x: &[f64],
+        c: usize,
+        u: &[f64],
+        x_next: &mut [f64],
+    ) -> Option<f64> {
         let mut row = self.row.lock().ok()?;
-        let fresh = matches!(&*row, Some(r) if r.stage == stage && r.x == x);
+        let fresh = matches!(&*row, Some(r) if r.stage == stage && r.x == x && r.u == u);
+        let c = if u.is_empty() { c } else { 0 };
         if !fresh {
             let res = Python::attach(|py| -> PyResult<Row> {
                 let mut cols = Vec::with_capacity(self.ns);
                 for &xi in x {
                     cols.push(readonly(py, vec![xi; 1], (1, 1))?);
                 }
-                let (cost, next) = self.call(py, stage, cols, 1)?;
+                let controls = if u.is_empty() {
+                    None
+                } else {
+                    let mut us = Vec::with_capacity(u.len());
+                    for &uj in u {
+                        us.push(readonly(py, vec![uj; 1], (1, 1))?);
+                    }
+                    Some(us)
+                };
+                let (cost, next) = self.call(py, stage, cols, 1, controls)?;
                 Ok(Row {
                     stage,
                     x: x.to_vec(),
+                    u: u.to_vec(),
                     cost,
                     next,
                 })
@@ -722,7 +791,8 @@ fn full(
             )
         })?;
     let a: PyReadonlyArray2<'_, f64> = b.extract()?;
-    Ok(a.as_array().iter().copied().collect())
+    Ok(a.as_slice()
+        .map_or_else(|_| a.as_array().iter().copied().collect(), <[f64]>::to_vec))
 }
 
 /// `obj` as an [`Out`]: a 2-D array of shape `(1 | rows, 1 | n_controls)` is kept with its own
@@ -738,7 +808,10 @@ fn table(
         let dims = a.as_array().dim();
         if (dims.0 == 1 || dims.0 == shape.0) && (dims.1 == 1 || dims.1 == shape.1) {
             return Ok(Out {
-                data: a.as_array().iter().copied().collect(),
+                // A C-contiguous array (numpy's result of broadcasting) is one copy.
+                data: a
+                    .as_slice()
+                    .map_or_else(|_| a.as_array().iter().copied().collect(), <[f64]>::to_vec),
                 row_stride: if dims.0 == 1 { 0 } else { dims.1 },
                 col_stride: usize::from(dims.1 != 1),
             });
@@ -772,15 +845,26 @@ impl Model for PyModel {
         if self.failed.load(Ordering::Relaxed) {
             return false;
         }
-        let Some(c) = self.control_index(u) else {
-            self.fail(errors::input(format!(
-                "stage {stage}: control {u:?} is not on the control grid (per-stage control \
-                 bounds are not supported for Python models)"
-            )));
-            return false;
+        let forward = self.forward.load(Ordering::Relaxed);
+        data.off_grid_u.clear();
+        let c = match self.control_index(u) {
+            Some(c) => c,
+            None if forward => {
+                // DPM's interpolated policy: the model is called at this very control in
+                // `step` (its feasibility is known only with the state).
+                data.off_grid_u.extend_from_slice(u);
+                0
+            }
+            None => {
+                self.fail(errors::input(format!(
+                    "stage {stage}: control {u:?} is not on the control grid (per-stage \
+                     control bounds are not supported for Python models)"
+                )));
+                return false;
+            }
         };
         data.control = c;
-        if self.forward.load(Ordering::Relaxed) {
+        if forward {
             // Forward passes evaluate off-grid states only: no whole-grid call.
             data.table = None;
             return true;
@@ -816,7 +900,7 @@ impl Model for PyModel {
         x_next: &mut [f64],
     ) -> Option<f64> {
         let c = data.control;
-        if let (Some(t), Some(n)) = (&data.table, self.node(x)) {
+        if let (Some(t), Some(n)) = (&data.table, self.node_cached(x)) {
             let cost = t.cost.at(n, c);
             if cost == f64::INFINITY {
                 return None;
@@ -826,7 +910,7 @@ impl Model for PyModel {
             }
             return Some(cost);
         }
-        self.off_grid(stage, x, c, x_next)
+        self.off_grid(stage, x, c, &data.off_grid_u, x_next)
     }
 }
 

@@ -175,9 +175,10 @@ def test_dpm_hev_example_runs_and_keeps_its_constraints():
 @pytest.mark.parametrize(
     "constraint, final, forward",
     [
-        # DPM's `none` (MyInf outside the target) and its `LevelSet`, both value-based (the
-        # interpolated policy needs off-grid controls: Rust models only).
+        # DPM's `none` (MyInf outside the target) value-based and with DPM's interpolated
+        # policy (controls off the grid, the model called at them), and its `LevelSet`.
         ("hard", dp.hard([0.5, 0.5], [1.0, 1.0]), "value"),
+        ("hard", dp.hard([0.5, 0.5], [1.0, 1.0]), "interpolated_policy"),
         ("level_set", dp.level_set([0.5, 0.5], [1.0, 1.0]), "value"),
     ],
 )
@@ -221,9 +222,6 @@ def test_level_set_and_terminal_overrides():
         dp.Problem(**axes, preset="dpm")
     with pytest.raises(lifedrive.errors.InputError, match="forward"):
         dp.solve(two_tanks.two_tanks, dp.Problem(**axes), horizon=5, x0=[0.0, 0.0], forward="sideways")
-    with pytest.raises(lifedrive.errors.InputError, match="interpolated_policy"):
-        dp.solve(two_tanks.two_tanks, dp.Problem(**axes), horizon=5, x0=[0.0, 0.0],
-                 forward="interpolated_policy")
     # The Rust reference runs DPM's interpolated policy: a forward pass of its own (on the
     # full JN1015 it misses the target by interpolation, as DPM's basic method can).
     interpolated = dp.hev_rust("dpm_preset_hard")
@@ -234,7 +232,7 @@ def test_level_set_and_terminal_overrides():
 
 @pytest.mark.parametrize("method", [
     "level_set", "level_set_strict", "dpm_myinf", "hard",
-    "dpm_preset_level_set", "dpm_preset_hard_value",
+    "dpm_preset_level_set", "dpm_preset_hard", "dpm_preset_hard_value",
 ])
 def test_numpy_hev_gives_the_rust_hev_example_cost(method):
     import hev  # python/examples/hev.py
