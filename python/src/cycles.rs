@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use lifedrive_powertrain::DriveCycle;
 use numpy::PyArray1;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use crate::{arrays, errors};
 
@@ -107,6 +108,21 @@ impl PyCycle {
     #[getter]
     fn distance_m(&self) -> f64 {
         self.inner.distance_m()
+    }
+
+    /// The steps between samples as the controller measures them: a dict of numpy arrays
+    /// `duration_s`, `speed_m_s` (mean over the step), `acceleration_m_s2`, `distance_m` and
+    /// `grade` (mean), one entry per step (`len(cycle) - 1`).
+    fn steps<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        let steps: Vec<_> = self.inner.steps().collect();
+        macro_rules! col {
+            ($($f:ident),*) => {
+                $(d.set_item(stringify!($f), PyArray1::from_vec(py, steps.iter().map(|s| s.$f).collect()))?;)*
+            };
+        }
+        col!(duration_s, speed_m_s, acceleration_m_s2, distance_m, grade);
+        Ok(d)
     }
 
     /// Number of samples.

@@ -4,11 +4,15 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use lifedrive_ems::{
-    BetaScaling, Conventions, DecayTable, Ems, EmsResult, EmsSettings, FlankAccounting, MinerRule,
-    MpcOptions, Prediction, SpeedPrediction, StageTables, StaticConvention, StaticLimits, Weights,
-    paper_beta, paper_betas,
+    BetaScaling, Bounds, Command, Conventions, DecayTable, Ems, EmsResult, EmsSettings,
+    FlankAccounting, Knobs, MinerRule, MpcOptions, Prediction, PredictorSpec, SensitivityOptions,
+    Speed4eController, SpeedPrediction, StageTables, StaticConvention, StaticLimits,
+    TrainedSpeed, TripSet, Weights, closest_to_paper, convention_sets, fit_speed_predictor,
+    knobs_of, paper_beta, paper_betas, sensitivity, sensitivity_threads, trip_speeds,
+    with_knobs,
 };
-use lifedrive_powertrain::LoadOptions;
+use lifedrive_mpc::{FallbackReason, StepStatus};
+use lifedrive_powertrain::{CycleStep, LoadOptions};
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -21,7 +25,8 @@ use crate::errors;
 /// `st2_pinion.ron`).
 #[pyclass(module = "lifedrive.ems", name = "Ems", frozen)]
 pub(crate) struct PyEms {
-    inner: Ems,
+    /// Shared with the controllers built on it (they borrow it).
+    inner: Arc<Ems>,
 }
 
 /// The stage tables of one cycle: every strategy and weight reuses them.
@@ -56,7 +61,9 @@ impl PyStageTables {
     }
 }
 
-fn prediction(predictor: &str, speed: &str) -> PyResult<Prediction> {
+/// The predictor named as the CLI's `--predictor` (`speed4e mpc`), with the same parameters;
+/// the trained ones (`markov`, `arx`) are fitted on the train trips of `trips_dir/SPLIT.tsv`.
+fn prediction(predictor: &str, speed: &str, trips_dir: Option<&PathBuf>) -> PyResult<Prediction> {
     let speed = match speed {
         "hold" => SpeedPrediction::Hold,
         "dynamics" => SpeedPrediction::Dynamics,
@@ -66,6 +73,19 @@ fn prediction(predictor: &str, speed: &str) -> PyResult<Prediction> {
             )));
         }
     };
+    let bounds = Bounds::new(0.0, f64::INFINITY);
+    let trained = |kind: TrainedSpeed| -> PyResult<Prediction> {
+        let Some(dir) = trips_dir else {
+            return Err(errors::input(format!(
+                "`predictor` {predictor:?} is fitted on the train trips of a SPLIT.tsv: give \
+                 `trips_dir` (the repository's cycles/real)"
+            )));
+        };
+        let train = trip_speeds(dir, TripSet::Train).map_err(errors::ems)?;
+        fit_speed_predictor(kind, &train)
+            .map(Prediction::Speed)
+            .map_err(errors::ems)
+    };
     match predictor {
         "exp-decay" | "exp_decay" => Ok(Prediction::ExpDecay {
             table: DecayTable::paper(),
@@ -73,10 +93,46 @@ fn prediction(predictor: &str, speed: &str) -> PyResult<Prediction> {
         }),
         "hold" => Ok(Prediction::HoldLast),
         "perfect" => Ok(Prediction::PerfectPreview),
+        "constant-acceleration" => Ok(Prediction::Speed(PredictorSpec::ConstantAcceleration {
+            bounds,
+        })),
+        "decaying-acceleration" => Ok(Prediction::Speed(PredictorSpec::DecayingAcceleration {
+            time_constant_s: 3.0,
+            step_s: 1.0,
+            bounds,
+        })),
+        "markov" => trained(TrainedSpeed::Markov),
+        "arx" => trained(TrainedSpeed::Arx),
         other => Err(errors::input(format!(
-            "`predictor` is {other:?}: expected \"exp-decay\", \"hold\" or \"perfect\""
+            "`predictor` is {other:?}: expected one of {}",
+            PREDICTORS.map(|p| format!("{p:?}")).join(", ")
         ))),
     }
+}
+
+/// The predictor names of [`prediction`] (the CLI's `--predictor` values).
+const PREDICTORS: [&str; 7] = [
+    "exp-decay",
+    "hold",
+    "perfect",
+    "constant-acceleration",
+    "decaying-acceleration",
+    "markov",
+    "arx",
+];
+
+/// Horizons and predictor of a receding-horizon run, checked.
+fn mpc_options(
+    prediction_horizon: usize,
+    control_horizon: usize,
+    predictor: &str,
+    speed: &str,
+    trips_dir: Option<&PathBuf>,
+) -> PyResult<MpcOptions> {
+    let options = MpcOptions::new(prediction_horizon, control_horizon)
+        .with_prediction(prediction(predictor, speed, trips_dir)?);
+    options.validate().map_err(errors::ems)?;
+    Ok(options)
 }
 
 /// A setting named as its CLI flag, with the values the CLI accepts.
@@ -96,7 +152,9 @@ fn choice<T: Copy>(flag: &str, value: &str, options: &[(&str, T)]) -> PyResult<T
 
 /// The settings of `Ems.load`'s keywords (the CLI's `--miner`, `--static`, `--flanks`,
 /// `--beta-scaling`, `--static-limits`).
+#[allow(clippy::too_many_arguments)]
 fn settings(
+    threads: Option<usize>,
     em1_step_nm: f64,
     miner: &str,
     static_convention: &str,
@@ -152,7 +210,8 @@ fn settings(
                 ("ignore", StaticLimits::Ignore),
             ],
         )?,
-        // The engine's thread count: all cores, as the CLI's default.
+        // `None`: all cores, as the CLI's default.
+        threads,
         ..EmsSettings::default()
     };
     s.validate().map_err(errors::ems)?;
@@ -183,12 +242,14 @@ impl PyEms {
     /// `"iso-long-life"`), `static` (`"proportional"`, `"iso-method-b"`), `flanks`
     /// (`"worse-flank-life"`, `"worse-flank"`, `"summed-flanks"`), `beta_scaling` (`"raw"`,
     /// `"per-second"`), `static_limits` (`"enforce"`, `"best-admissible"`, `"ignore"`),
-    /// `allow_implausible` (implausible file values become Python warnings, not errors) and
-    /// `em1_step_nm` (EM1's torque grid step).
+    /// `allow_implausible` (implausible file values become Python warnings, not errors),
+    /// `em1_step_nm` (EM1's torque grid step) and `threads` (of every DP solve and of the
+    /// sensitivity study; `None`: all cores, the CLI's `--threads`; results do not depend on
+    /// it).
     #[staticmethod]
     #[pyo3(signature = (dir, *, miner = "elementary", r#static = "proportional",
         flanks = "worse-flank-life", beta_scaling = "raw", static_limits = "enforce",
-        allow_implausible = false, em1_step_nm = 4.0))]
+        allow_implausible = false, em1_step_nm = 4.0, threads = None))]
     #[allow(clippy::too_many_arguments)]
     fn load(
         py: Python<'_>,
@@ -200,8 +261,10 @@ impl PyEms {
         static_limits: &str,
         allow_implausible: bool,
         em1_step_nm: f64,
+        threads: Option<usize>,
     ) -> PyResult<Self> {
         let settings = settings(
+            threads,
             em1_step_nm,
             miner,
             r#static,
@@ -223,7 +286,38 @@ impl PyEms {
                 .map_err(|e| errors::input(e.to_string()))?;
             PyErr::warn(py, &category, &message, 1)?;
         }
-        Ok(Self { inner })
+        Ok(Self {
+            inner: Arc::new(inner),
+        })
+    }
+
+    /// The three calibration knobs as they stand: `mass_kg` (vehicle test mass),
+    /// `sun_face_width_mm` (ST1 sun) and `pinion_face_width_mm` (ST2 pinion).
+    #[getter]
+    fn knobs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        json_value(py, &knobs_of(&self.inner))
+    }
+
+    /// The same study with some of the three knobs changed (the others kept): a design of a
+    /// sweep.
+    #[pyo3(signature = (*, mass_kg = None, sun_face_width_mm = None, pinion_face_width_mm = None))]
+    fn with_knobs(
+        &self,
+        mass_kg: Option<f64>,
+        sun_face_width_mm: Option<f64>,
+        pinion_face_width_mm: Option<f64>,
+    ) -> PyResult<Self> {
+        let now = knobs_of(&self.inner);
+        let knobs = Knobs {
+            mass_kg: mass_kg.unwrap_or(now.mass_kg),
+            sun_face_width_mm: sun_face_width_mm.unwrap_or(now.sun_face_width_mm),
+            pinion_face_width_mm: pinion_face_width_mm.unwrap_or(now.pinion_face_width_mm),
+        };
+        with_knobs(&self.inner, &knobs)
+            .map(|inner| Self {
+                inner: Arc::new(inner),
+            })
+            .map_err(errors::ems)
     }
 
     /// The settings the study was loaded with: `em1_step_nm`, `conventions` (as in the
@@ -286,10 +380,13 @@ impl PyEms {
     }
 
     /// The receding-horizon controller over the cycle: `prediction_horizon` (`m_p`),
-    /// `control_horizon` (`m_c`), `predictor` `"exp-decay"` (the paper's), `"hold"` or
-    /// `"perfect"`, and for exp-decay how the speed follows (`"hold"` or `"dynamics"`).
+    /// `control_horizon` (`m_c`), `predictor` as the CLI's `--predictor`: `"exp-decay"` (the
+    /// paper's), `"hold"`, `"perfect"`, `"constant-acceleration"`, `"decaying-acceleration"`,
+    /// `"markov"` or `"arx"` (the last two fitted on the train trips of
+    /// `trips_dir/SPLIT.tsv`), and for exp-decay how the speed follows (`"hold"` or
+    /// `"dynamics"`).
     #[pyo3(signature = (tables, beta, prediction_horizon = 9, control_horizon = 1,
-        predictor = "exp-decay", speed = "hold"))]
+        predictor = "exp-decay", speed = "hold", trips_dir = None))]
     #[allow(clippy::too_many_arguments)]
     fn mpc(
         &self,
@@ -300,15 +397,63 @@ impl PyEms {
         control_horizon: usize,
         predictor: &str,
         speed: &str,
+        trips_dir: Option<PathBuf>,
     ) -> PyResult<PyEmsResult> {
         let w = weights(beta)?;
-        let options = MpcOptions::new(prediction_horizon, control_horizon)
-            .with_prediction(prediction(predictor, speed)?);
-        options.validate().map_err(errors::ems)?;
+        let options = mpc_options(
+            prediction_horizon,
+            control_horizon,
+            predictor,
+            speed,
+            trips_dir.as_ref(),
+        )?;
         py.detach(|| self.inner.mpc(&tables.inner, &w, &options))
             .map(PyEmsResult::from)
             .map_err(errors::ems)
     }
+
+    /// The sensitivity study (`speed4e sensitivity --json`) on `cycle`: for each of the 16
+    /// fatigue convention sets, the three knobs recalibrated, the beta sweep of eq. (20) and
+    /// MPC (`m_p = 5`) against DP at `beta_14`. The sets run on the study's `threads` (each
+    /// set's solves then serial; the outcomes do not depend on it). Returns the CLI's JSON as
+    /// a dict: `sets` (one dict per set), `closest_to_paper`, `seconds`, `threads`;
+    /// non-finite numbers are `None`, as in the JSON.
+    fn sensitivity<'py>(&self, py: Python<'py>, cycle: &PyCycle) -> PyResult<Bound<'py, PyAny>> {
+        let sets = convention_sets();
+        let options = SensitivityOptions::default();
+        let threads = sensitivity_threads(&self.inner, sets.len());
+        let started = std::time::Instant::now();
+        let c = cycle.inner.clone();
+        let outcomes = py
+            .detach(|| sensitivity(&self.inner, &c, &sets, &options))
+            .map_err(errors::ems)?;
+        let summary = serde_json::json!({
+            "sets": outcomes,
+            "closest_to_paper": closest_to_paper(&outcomes),
+            "seconds": started.elapsed().as_secs_f64(),
+            "threads": threads,
+        });
+        json_value(py, &summary)
+    }
+}
+
+/// The trips of `dir/SPLIT.tsv`: a list of `(path, set)` with `set` `"train"` or `"test"`
+/// (the trip sets of a sweep; the trained predictors are fitted on `"train"` only).
+#[pyfunction(name = "trip_split")]
+fn py_trip_split(dir: PathBuf) -> PyResult<Vec<(PathBuf, &'static str)>> {
+    lifedrive_ems::trip_split(&dir)
+        .map(|v| {
+            v.into_iter()
+                .map(|(p, s)| {
+                    let set = match s {
+                        TripSet::Train => "train",
+                        TripSet::Test => "test",
+                    };
+                    (p, set)
+                })
+                .collect()
+        })
+        .map_err(errors::ems)
 }
 
 /// `beta_p` of the paper's eq. (20) (`p` in 0..=19).
@@ -480,7 +625,7 @@ impl PyEmsResult {
     }
 
     /// The summary with the keys of `speed4e dp --json` (for MPC, without the CLI's run
-    /// settings and solve times), plus `objective_j`, `evaluations`, `fallbacks` and
+    /// settings and solve times; `threads` the count the DP solves ran with), plus `objective_j`, `evaluations`, `fallbacks` and
     /// `trajectory` (numpy arrays). Non-finite numbers (an infinite life) are `None`, as in the
     /// JSON; `conventions`, `static_limits`, `limiting_mode` and the per-part `parts` (pitting
     /// and bending) are spelled as there.
@@ -516,6 +661,7 @@ impl PyEmsResult {
             "objective_j": r.objective_j,
             "evaluations": r.evaluations,
             "fallbacks": r.fallbacks,
+            "threads": r.threads,
         });
         let d = json_value(py, &summary)?.cast_into::<PyDict>()?;
         d.set_item("trajectory", self.trajectory(py)?)?;
@@ -535,9 +681,256 @@ impl PyEmsResult {
     }
 }
 
+// ---------------------------------------------------------------------------------------------
+// The controller stepped from Python
+
+self_cell::self_cell!(
+    /// A controller with the study it borrows (kept alive by the `Arc`).
+    struct ControllerCell {
+        owner: Arc<Ems>,
+        #[not_covariant]
+        dependent: Speed4eController,
+    }
+);
+
+/// The Speed4E MPC strategy as a controller a Python plant loop steps: built once, then one
+/// `step` per step with what the plant measured over it (its mean speed, acceleration and
+/// grade), returning a `Command` (EM1 torque, ST2 position, status, solve time). `Ems.mpc`
+/// replays a cycle through the same Rust controller, so a Python loop over a cycle's steps
+/// (`Cycle.steps()`) started with `steps=len(cycle) - 1` gives the same commands.
+#[pyclass(module = "lifedrive.ems", name = "Speed4eController")]
+pub(crate) struct PyController {
+    cell: std::sync::Mutex<ControllerCell>,
+    step_s: f64,
+}
+
+fn locked(
+    c: &std::sync::Mutex<ControllerCell>,
+) -> PyResult<std::sync::MutexGuard<'_, ControllerCell>> {
+    c.lock()
+        .map_err(|_| errors::input("the controller failed in another call and cannot go on"))
+}
+
+#[pymethods]
+impl PyController {
+    /// A controller on `study` for fatigue weight `beta`, with the options of `Ems.mpc`
+    /// (`prediction_horizon`, `control_horizon`, `predictor`, `speed`, `trips_dir`), for steps
+    /// of `step_s` seconds, started (as `start(steps)`). `"perfect"` needs the future and
+    /// cannot be stepped: its `step` raises the engine's error.
+    #[new]
+    #[pyo3(signature = (study, beta, *, prediction_horizon = 9, control_horizon = 1,
+        predictor = "exp-decay", speed = "hold", trips_dir = None, step_s = 1.0, steps = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        study: &PyEms,
+        beta: f64,
+        prediction_horizon: usize,
+        control_horizon: usize,
+        predictor: &str,
+        speed: &str,
+        trips_dir: Option<PathBuf>,
+        step_s: f64,
+        steps: Option<usize>,
+    ) -> PyResult<Self> {
+        let w = weights(beta)?;
+        let options = mpc_options(
+            prediction_horizon,
+            control_horizon,
+            predictor,
+            speed,
+            trips_dir.as_ref(),
+        )?;
+        let cell = ControllerCell::try_new(study.inner.clone(), |ems| {
+            let mut c = Speed4eController::new(ems, &w, &options, step_s)?;
+            c.start(steps)?;
+            Ok::<_, lifedrive_ems::EmsError>(c)
+        })
+        .map_err(errors::ems)?;
+        Ok(Self {
+            cell: std::sync::Mutex::new(cell),
+            step_s,
+        })
+    }
+
+    /// Starts a new run at step 0 in neutral, forgetting the history. With `steps` the run has
+    /// that many steps and the horizon shrinks at its end (as `Ems.mpc` does); with `None` every
+    /// horizon has `m_p` stages.
+    #[pyo3(signature = (steps = None))]
+    fn start(&self, steps: Option<usize>) -> PyResult<()> {
+        locked(&self.cell)?
+            .with_dependent_mut(|_, c| c.start(steps))
+            .map_err(errors::ems)
+    }
+
+    /// Decides the next step from what the plant measured over it: mean speed (m/s),
+    /// acceleration (m/s^2, the driver's request), grade (rise over run) and duration (s;
+    /// default the controller's `step_s`).
+    #[pyo3(signature = (speed_m_s, acceleration_m_s2, grade = 0.0, duration_s = None))]
+    fn step(
+        &self,
+        py: Python<'_>,
+        speed_m_s: f64,
+        acceleration_m_s2: f64,
+        grade: f64,
+        duration_s: Option<f64>,
+    ) -> PyResult<PyCommand> {
+        let duration_s = duration_s.unwrap_or(self.step_s);
+        let measured = CycleStep {
+            duration_s,
+            speed_m_s,
+            acceleration_m_s2,
+            distance_m: speed_m_s * duration_s,
+            grade,
+        };
+        // The lock is taken without the GIL, so that a thread waiting for it never blocks one
+        // that holds it and needs the GIL.
+        py.detach(|| {
+            self.cell
+                .lock()
+                .map(|mut cell| cell.with_dependent_mut(|_, c| c.step(&measured)))
+                .map_err(|_| ())
+        })
+        .map_err(|_| errors::input("the controller failed in another call and cannot go on"))?
+        .map(PyCommand::from)
+        .map_err(errors::ems)
+    }
+
+    /// The engaged ST2 position (0 neutral, 1 first, 2 second; neutral at the start).
+    #[getter]
+    fn gear(&self) -> PyResult<u8> {
+        Ok(locked(&self.cell)?.with_dependent(|_, c| c.gear().index()))
+    }
+
+    /// The step the next call decides.
+    #[getter]
+    fn next_step(&self) -> PyResult<usize> {
+        Ok(locked(&self.cell)?.with_dependent(|_, c| c.next_step()))
+    }
+
+    /// Step duration the controller was built for, s.
+    #[getter]
+    fn step_s(&self) -> f64 {
+        self.step_s
+    }
+}
+
+/// What the controller commands for one step.
+#[pyclass(module = "lifedrive.ems", name = "Command", frozen)]
+pub(crate) struct PyCommand {
+    inner: Command,
+}
+
+impl From<Command> for PyCommand {
+    fn from(inner: Command) -> Self {
+        Self { inner }
+    }
+}
+
+/// A step status as a name: `solved`, `planned`, `target_missed` or `fallback`.
+fn status_name(s: StepStatus) -> &'static str {
+    match s {
+        StepStatus::Solved => "solved",
+        StepStatus::Planned { .. } => "planned",
+        StepStatus::TargetMissed { .. } => "target_missed",
+        StepStatus::Fallback { .. } => "fallback",
+        _ => "unknown",
+    }
+}
+
+#[pymethods]
+impl PyCommand {
+    /// The step decided (0, 1, ... since the start).
+    #[getter]
+    fn step(&self) -> usize {
+        self.inner.step
+    }
+
+    /// The control's index in the step's table (`EmsResult.trajectory()["control"]`).
+    #[getter]
+    fn control(&self) -> usize {
+        self.inner.control
+    }
+
+    /// EM1 torque command, N m (EM2 covers the rest of the wheel request).
+    #[getter]
+    fn em1_torque_nm(&self) -> f64 {
+        self.inner.em1_torque_nm
+    }
+
+    /// ST2 position command: 0 neutral, 1 first, 2 second.
+    #[getter]
+    fn gear(&self) -> u8 {
+        self.inner.gear.index()
+    }
+
+    /// How the control was obtained: `"solved"` (a horizon solve), `"planned"` (from an earlier
+    /// plan, `m_c > 1`), `"target_missed"` or `"fallback"` (a one-step solve).
+    #[getter]
+    fn status(&self) -> &'static str {
+        status_name(self.inner.status)
+    }
+
+    /// Why the step fell back: `"horizon"` (the horizon problem had no feasible control),
+    /// `"plant_rejected"` (the true step refused the planned control), or `None`.
+    #[getter]
+    fn fallback_reason(&self) -> Option<&'static str> {
+        self.inner.fallback().map(|r| match r {
+            FallbackReason::Horizon(_) => "horizon",
+            FallbackReason::PlantRejected => "plant_rejected",
+            _ => "other",
+        })
+    }
+
+    /// Stages of the horizon solved for this command (1 for a fallback, 0 for a planned step).
+    #[getter]
+    fn horizon(&self) -> usize {
+        self.inner.horizon
+    }
+
+    /// The controller's computing time for this command, s.
+    #[getter]
+    fn solve_s(&self) -> f64 {
+        self.inner.solve_s
+    }
+
+    /// `(state, control)` evaluations of the backward passes run for it.
+    #[getter]
+    fn evaluations(&self) -> u64 {
+        self.inner.evaluations
+    }
+
+    /// Everything as a dict.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("step", self.step())?;
+        d.set_item("control", self.control())?;
+        d.set_item("em1_torque_nm", self.em1_torque_nm())?;
+        d.set_item("gear", self.gear())?;
+        d.set_item("status", self.status())?;
+        d.set_item("fallback_reason", self.fallback_reason())?;
+        d.set_item("horizon", self.horizon())?;
+        d.set_item("solve_s", self.solve_s())?;
+        d.set_item("evaluations", self.evaluations())?;
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Command(step={}, em1_torque_nm={}, gear={}, status={:?})",
+            self.inner.step,
+            self.inner.em1_torque_nm,
+            self.gear(),
+            self.status()
+        )
+    }
+}
+
 /// Adds the EMS classes and functions.
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyEms>()?;
+    m.add_class::<PyController>()?;
+    m.add_class::<PyCommand>()?;
+    m.add_function(wrap_pyfunction!(py_trip_split, m)?)?;
     m.add_class::<PyStageTables>()?;
     m.add_class::<PyEmsResult>()?;
     m.add_function(wrap_pyfunction!(py_paper_beta, m)?)?;

@@ -130,3 +130,116 @@ def test_ems_errors(study, tmp_path):
         s.dp(s.stage_tables(cycles.from_arrays(np.zeros(5))), float("nan"))
     with pytest.raises(ValueError):
         ems.paper_beta(99)
+
+
+def replay_and_loop(s, cycle, beta, **options):
+    """`Ems.mpc` (the Rust controller replaying the cycle) and a Python plant loop stepping
+    `Speed4eController` over the cycle's measured steps."""
+    replay = s.mpc(s.stage_tables(cycle), beta, **options).trajectory()
+    steps = cycle.steps()
+    n = len(steps["speed_m_s"])
+    ctrl = ems.Speed4eController(s, beta, step_s=cycle.step_s, steps=n, **options)
+    commands = []
+    for k in range(n):
+        cmd = ctrl.step(steps["speed_m_s"][k], steps["acceleration_m_s2"][k], steps["grade"][k])
+        assert cmd.step == k and ctrl.next_step == k + 1
+        assert ctrl.gear == cmd.gear
+        commands.append(cmd)
+    return replay, commands
+
+
+@pytest.mark.parametrize("predictor, m_c", [
+    ("exp-decay", 1), ("hold", 3), ("constant-acceleration", 1), ("decaying-acceleration", 2),
+])
+def test_python_plant_loop_gives_the_rust_controller_commands(study, short_cycle, predictor, m_c):
+    _, s = study
+    replay, commands = replay_and_loop(
+        s, cycles.load(short_cycle), ems.paper_beta(14),
+        prediction_horizon=5, control_horizon=m_c, predictor=predictor,
+    )
+    assert [c.control for c in commands] == replay["control"].astype(int).tolist()
+    assert [c.gear for c in commands] == replay["gear"].astype(int).tolist()
+    np.testing.assert_array_equal([c.em1_torque_nm for c in commands], replay["em1_torque_nm"])
+    statuses = {c.status for c in commands}
+    assert statuses <= {"solved", "planned", "fallback", "target_missed"}
+    if m_c > 1:
+        assert "planned" in statuses
+        assert all(c.horizon == 0 for c in commands if c.status == "planned")
+    assert all(c.solve_s >= 0.0 and c.to_dict()["control"] == c.control for c in commands)
+
+
+def test_python_plant_loop_gives_the_cli_trajectory(study, short_cycle, tmp_path):
+    root, s = study
+    _, commands = replay_and_loop(s, cycles.load(short_cycle), ems.paper_beta(14), prediction_horizon=5)
+    path = tmp_path / "mpc.csv"
+    cli(root, "mpc", "--json", "--p", "14", "--horizon", "5", "--cycle", str(short_cycle),
+        "--trajectory", str(path))
+    import csv
+
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == len(commands)
+    assert [int(r["control"]) for r in rows] == [c.control for c in commands]
+    assert [float(r["em1_torque_nm"]) for r in rows] == [c.em1_torque_nm for c in commands]
+
+
+def test_controller_errors(study):
+    _, s = study
+    with pytest.raises(lifedrive.errors.InputError, match="predictor"):
+        ems.Speed4eController(s, 1.0, predictor="crystal-ball")
+    with pytest.raises(ValueError, match="trips_dir"):
+        ems.Speed4eController(s, 1.0, predictor="markov")
+    with pytest.raises(ValueError, match="beta"):
+        ems.Speed4eController(s, float("nan"))
+    with pytest.raises(ValueError):
+        ems.Speed4eController(s, 1.0, prediction_horizon=0)
+    ctrl = ems.Speed4eController(s, 1.0, prediction_horizon=3)
+    with pytest.raises(ValueError):
+        ctrl.step(float("nan"), 0.0)
+    # The controller goes on after a refused step.
+    assert ctrl.step(5.0, 0.5).step == 0
+    # A perfect preview needs the future: its step is refused with the engine's message.
+    with pytest.raises(lifedrive.errors.LifedriveError):
+        ems.Speed4eController(s, 1.0, predictor="perfect").step(5.0, 0.5)
+    ctrl.start(steps=1)
+    ctrl.step(5.0, 0.5)
+    with pytest.raises(lifedrive.errors.LifedriveError):
+        ctrl.step(5.0, 0.5)  # past the run's length
+
+
+def test_trained_predictors_equal_the_cli_json(study, short_cycle):
+    root, s = study
+    tables = s.stage_tables(cycles.load(short_cycle))
+    r = s.mpc(tables, ems.paper_beta(14), prediction_horizon=5, predictor="arx",
+              trips_dir=root / "cycles" / "real")
+    want = cli(root, "mpc", "--json", "--p", "14", "--horizon", "5", "--predictor", "arx",
+               "--cycle", str(short_cycle))
+    got = r.to_dict()
+    for k in KEYS + ["fallbacks"]:
+        assert got[k] == want[k], k
+
+
+def test_sensitivity_equals_the_cli_json(study, short_cycle):
+    root, s = study
+    got = s.sensitivity(cycles.load(short_cycle))
+    want = cli(root, "sensitivity", "--json", "--cycle", str(short_cycle))
+    assert len(got["sets"]) == 16
+    assert got["sets"] == want["sets"]
+    assert got["closest_to_paper"] == want["closest_to_paper"]
+    assert got["threads"] >= 1 and got["seconds"] > 0.0
+
+
+def test_knobs_change_the_design(study, short_cycle):
+    _, s = study
+    k = s.knobs
+    assert set(k) == {"mass_kg", "sun_face_width_mm", "pinion_face_width_mm"}
+    wider = s.with_knobs(sun_face_width_mm=k["sun_face_width_mm"] * 1.2)
+    assert wider.knobs["sun_face_width_mm"] == k["sun_face_width_mm"] * 1.2
+    assert wider.knobs["mass_kg"] == k["mass_kg"]
+    tables = s.stage_tables(cycles.load(short_cycle))
+    wide_tables = wider.stage_tables(cycles.load(short_cycle))
+    b = ems.paper_beta(1)
+    assert wider.dp(wide_tables, b).to_dict()["fatigue_life_km"]["st1_sun"] > \
+        s.dp(tables, b).to_dict()["fatigue_life_km"]["st1_sun"]
+    with pytest.raises(ValueError):
+        s.with_knobs(mass_kg=-1.0)
