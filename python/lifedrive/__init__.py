@@ -2,11 +2,12 @@
 vectorised numpy models, and the Speed4E fatigue-aware energy management study.
 
 Submodules: :mod:`lifedrive.cycles`, :mod:`lifedrive.fatigue`, :mod:`lifedrive.dp`,
-:mod:`lifedrive.ems`; exceptions in :mod:`lifedrive.errors`.
+:mod:`lifedrive.ems`, :mod:`lifedrive.sweep` (design sweeps on a process pool or a Ray cluster);
+exceptions in :mod:`lifedrive.errors`.
 """
 
-from . import cycles, dp, ems, errors, fatigue
+from . import cycles, dp, ems, errors, fatigue, sweep
 from ._lifedrive import __version__
 from .errors import LifedriveError
 
-__all__ = ["cycles", "dp", "ems", "errors", "fatigue", "LifedriveError", "__version__"]
+__all__ = ["cycles", "dp", "ems", "errors", "fatigue", "sweep", "LifedriveError", "__version__"]
