@@ -6,10 +6,9 @@ use std::sync::Arc;
 use lifedrive_ems::{
     BetaScaling, Bounds, Command, Conventions, DecayTable, Ems, EmsResult, EmsSettings,
     FlankAccounting, Knobs, MinerRule, MpcOptions, Prediction, PredictorSpec, SensitivityOptions,
-    Speed4eController, SpeedPrediction, StageTables, StaticConvention, StaticLimits,
-    TrainedSpeed, TripSet, Weights, closest_to_paper, convention_sets, fit_speed_predictor,
-    knobs_of, paper_beta, paper_betas, sensitivity, sensitivity_threads, trip_speeds,
-    with_knobs,
+    Speed4eController, SpeedPrediction, StageTables, StaticConvention, StaticLimits, TrainedSpeed,
+    TripSet, Weights, closest_to_paper, convention_sets, fit_speed_predictor, knobs_of, paper_beta,
+    paper_betas, sensitivity, sensitivity_threads, trip_speeds, with_knobs,
 };
 use lifedrive_mpc::{FallbackReason, StepStatus};
 use lifedrive_powertrain::{CycleStep, LoadOptions};
@@ -212,7 +211,6 @@ fn settings(
         )?,
         // `None`: all cores, as the CLI's default.
         threads,
-        ..EmsSettings::default()
     };
     s.validate().map_err(errors::ems)?;
     Ok(s)
