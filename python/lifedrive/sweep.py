@@ -16,7 +16,9 @@ jobs are independent and any pool runs them.
 
 :func:`run` runs the jobs serially (``workers=1``), on a local process pool
 (``concurrent.futures``, the default with all cores), or on a Ray cluster when given its
-``address`` (``"local"`` starts a local Ray runtime; needs ``pip install ./python[ray]``). Every
+``address`` (``"local"`` starts a local Ray runtime for the call; needs
+``pip install ./python[ray]``; do not start it from ``python/``, whose source package would
+shadow the installed one on Ray's workers). Every
 job runs the same Rust code on one thread, so the three give the same table to the last digit;
 rows come in the order of the points. The table is a list of dicts (:data:`RESULT_COLUMNS` after
 the parameters; ``None`` for a non-finite number, an infinite life, as in the CLI's JSON),
@@ -308,19 +310,27 @@ def _run_ray(todo, args, address, bar):
         raise ImportError(
             "a sweep on a Ray cluster needs Ray: pip install ./python[ray] (or pip install ray)"
         ) from e
-    if not ray.is_initialized():
+    # Ray puts the driver's working directory first on its workers' sys.path: started from
+    # python/, the source package (without its native module) would shadow the installed one.
+    started = not ray.is_initialized()
+    if started:
         if address == "local":
             ray.init()
         else:
             ray.init(address=address)
-    remote = ray.remote(num_cpus=1)(run_job)
-    pending = [remote.remote(job, *args) for job in todo]
-    done = []
-    while pending:
-        ready, pending = ray.wait(pending, num_returns=1)
-        for r in ready:
-            done.extend(ray.get(r))
-            bar.update()
+    try:
+        remote = ray.remote(num_cpus=1)(run_job)
+        pending = [remote.remote(job, *args) for job in todo]
+        done = []
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            for r in ready:
+                done.extend(ray.get(r))
+                bar.update()
+    finally:
+        # A local runtime this call started ends with it; a cluster connection is closed.
+        if started:
+            ray.shutdown()
     return done
 
 

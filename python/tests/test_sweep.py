@@ -121,8 +121,11 @@ def test_trip_sets_are_sweep_cycles(maps_dir):
 
 
 @pytest.mark.ray
-def test_ray_equals_the_local_pool(short_cycles, maps_dir):
+def test_ray_equals_the_local_pool(short_cycles, maps_dir, tmp_path, monkeypatch):
     pytest.importorskip("ray")
     pts = points(short_cycles)
     serial = sweep.run(pts, maps_dir, workers=1, progress=False)
+    # Ray's workers import from the driver's working directory first: not python/ (the source
+    # package without its native module).
+    monkeypatch.chdir(tmp_path)
     assert sweep.run(pts, maps_dir, address="local", progress=False) == serial
