@@ -47,6 +47,9 @@ class Cycle:
     @property
     def distance_m(self) -> float:
         """Distance, m."""
+    def steps(self) -> Dict[str, _F64]:
+        """The steps as the controller measures them: ``duration_s``, ``speed_m_s`` (mean),
+        ``acceleration_m_s2``, ``distance_m``, ``grade`` (mean), ``len(cycle) - 1`` each."""
     def __len__(self) -> int: ...
 
 # ----- lifedrive.fatigue ------------------------------------------------------------------
@@ -338,12 +341,25 @@ class Ems:
         static_limits: str = "enforce",
         allow_implausible: bool = False,
         em1_step_nm: float = 4.0,
+        threads: Optional[int] = None,
     ) -> "Ems":
         """Loads a maps directory; the keywords are the CLI's ``--miner``, ``--static``,
-        ``--flanks``, ``--beta-scaling``, ``--static-limits``, ``--allow-implausible``."""
+        ``--flanks``, ``--beta-scaling``, ``--static-limits``, ``--allow-implausible``,
+        ``--threads`` (``None``: all cores; results do not depend on it)."""
     @property
     def settings(self) -> Dict[str, Any]:
-        """``em1_step_nm``, ``conventions`` and ``static_limits`` of the study."""
+        """``em1_step_nm``, ``conventions``, ``static_limits`` and ``threads`` of the study."""
+    @property
+    def knobs(self) -> Dict[str, float]:
+        """The calibration knobs: ``mass_kg``, ``sun_face_width_mm``, ``pinion_face_width_mm``."""
+    def with_knobs(
+        self,
+        *,
+        mass_kg: Optional[float] = None,
+        sun_face_width_mm: Optional[float] = None,
+        pinion_face_width_mm: Optional[float] = None,
+    ) -> "Ems":
+        """The same study with some knobs changed (a design of a sweep)."""
     def stage_tables(self, cycle: Cycle) -> StageTables:
         """The stage tables of a cycle."""
     def dp(self, tables: StageTables, beta: float) -> EmsResult:
@@ -360,8 +376,90 @@ class Ems:
         control_horizon: int = 1,
         predictor: str = "exp-decay",
         speed: str = "hold",
+        trips_dir: Optional[_Path] = None,
     ) -> EmsResult:
-        """The receding-horizon controller (predictor ``exp-decay``, ``hold`` or ``perfect``)."""
+        """The receding-horizon controller; ``predictor`` as ``speed4e mpc --predictor``
+        (``exp-decay``, ``hold``, ``perfect``, ``constant-acceleration``,
+        ``decaying-acceleration``, ``markov``, ``arx``; the last two fitted on the train trips of
+        ``trips_dir/SPLIT.tsv``)."""
+    def sensitivity(self, cycle: Cycle) -> Dict[str, Any]:
+        """``speed4e sensitivity --json`` on ``cycle``: ``sets`` (16 convention sets, each
+        recalibrated, swept over eq. (20), MPC against DP), ``closest_to_paper``, ``seconds``,
+        ``threads``."""
+
+class Command:
+    """What the controller commands for one step."""
+
+    @property
+    def step(self) -> int:
+        """The step decided (0, 1, ... since the start)."""
+    @property
+    def control(self) -> int:
+        """The control's index in the step's table."""
+    @property
+    def em1_torque_nm(self) -> float:
+        """EM1 torque command, N m."""
+    @property
+    def gear(self) -> int:
+        """ST2 position command: 0 neutral, 1 first, 2 second."""
+    @property
+    def status(self) -> str:
+        """``solved``, ``planned``, ``target_missed`` or ``fallback``."""
+    @property
+    def fallback_reason(self) -> Optional[str]:
+        """``horizon`` or ``plant_rejected`` for a fallback, else ``None``."""
+    @property
+    def horizon(self) -> int:
+        """Stages of the horizon solved for this command."""
+    @property
+    def solve_s(self) -> float:
+        """The controller's computing time for this command, s."""
+    @property
+    def evaluations(self) -> int:
+        """``(state, control)`` evaluations of the backward passes run for it."""
+    def to_dict(self) -> Dict[str, Any]:
+        """Everything as a dict."""
+
+class Speed4eController:
+    """The Speed4E MPC strategy as a controller a Python plant loop steps once per step."""
+
+    def __init__(
+        self,
+        study: Ems,
+        beta: float,
+        *,
+        prediction_horizon: int = 9,
+        control_horizon: int = 1,
+        predictor: str = "exp-decay",
+        speed: str = "hold",
+        trips_dir: Optional[_Path] = None,
+        step_s: float = 1.0,
+        steps: Optional[int] = None,
+    ) -> None:
+        """Built once with the options of ``Ems.mpc`` and started (``start(steps)``)."""
+    def start(self, steps: Optional[int] = None) -> None:
+        """A new run at step 0 in neutral; ``steps``: the run's length (the horizon shrinks at
+        its end, as ``Ems.mpc``), ``None``: unbounded."""
+    def step(
+        self,
+        speed_m_s: float,
+        acceleration_m_s2: float,
+        grade: float = 0.0,
+        duration_s: Optional[float] = None,
+    ) -> Command:
+        """Decides the next step from what the plant measured over it."""
+    @property
+    def gear(self) -> int:
+        """The engaged ST2 position."""
+    @property
+    def next_step(self) -> int:
+        """The step the next call decides."""
+    @property
+    def step_s(self) -> float:
+        """Step duration the controller was built for, s."""
+
+def trip_split(dir: _Path) -> List[Tuple[str, str]]:
+    """The trips of ``dir/SPLIT.tsv`` as ``(path, "train" | "test")``."""
 
 def paper_beta(p: int) -> float:
     """``beta_p`` of the paper's eq. (20), ``p`` in 0..=19."""
