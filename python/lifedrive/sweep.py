@@ -21,7 +21,8 @@ jobs are independent and any pool runs them.
 shadow the installed one on Ray's workers). Every
 job runs the same Rust code on one thread, so the three give the same table to the last digit;
 rows come in the order of the points. The table is a list of dicts (:data:`RESULT_COLUMNS` after
-the parameters; ``None`` for a non-finite number, an infinite life, as in the CLI's JSON),
+the parameters, then ``error``; ``None`` for a non-finite number, an infinite life, as in the
+CLI's JSON),
 written as CSV (floats in their shortest exact form) or, for a ``.parquet``
 path, as parquet where pyarrow is installed. A progress bar shows on stderr (tqdm where it is
 installed, else one line).
@@ -33,6 +34,7 @@ import os
 import sys
 
 from . import cycles, ems
+from .errors import LifedriveError
 
 __all__ = [
     "PARAMETERS",
@@ -188,9 +190,28 @@ def _row(point, result):
     return row
 
 
-def run_job(job, maps_dir, settings=None, trips_dir=None):
+def run_job(job, maps_dir, settings=None, trips_dir=None, on_error="raise"):
     """Runs one job (see :func:`jobs`) and returns ``[(index, row), ...]``. ``settings`` are
-    :meth:`Ems.load` keywords (the conventions; ``threads`` defaults to 1 here)."""
+    :meth:`Ems.load` keywords (the conventions; ``threads`` defaults to 1 here). With
+    ``on_error="record"`` a job that fails with a lifedrive error (a design that cannot follow
+    the cycle) gives rows whose ``error`` column holds the message and whose results are
+    ``None``."""
+    if on_error not in ("raise", "record"):
+        raise ValueError(f"`on_error` is {on_error!r}: expected \"raise\" or \"record\"")
+    try:
+        rows = _run_job(job, maps_dir, settings, trips_dir)
+    except LifedriveError as e:
+        if on_error == "raise":
+            raise
+        rows = [(i, dict(p, **{c: None for c in RESULT_COLUMNS}, error=str(e)))
+                for i, p in job["points"]]
+    else:
+        for _, row in rows:
+            row["error"] = None
+    return rows
+
+
+def _run_job(job, maps_dir, settings, trips_dir):
     settings = dict(settings or {})
     settings.setdefault("threads", 1)
     design = _study(maps_dir, settings)
@@ -246,7 +267,7 @@ class _Progress:
 
 
 def run(points, maps_dir, *, settings=None, trips_dir=None, workers=None, address=None,
-        out=None, progress=True):
+        out=None, progress=True, on_error="raise"):
     """Runs the sweep over ``points`` (see :func:`grid`) on the maps of ``maps_dir`` and returns
     the table: one dict per point, in the order of the points, with the parameters and then
     :data:`RESULT_COLUMNS`.
@@ -257,7 +278,11 @@ def run(points, maps_dir, *, settings=None, trips_dir=None, workers=None, addres
     process). ``address``: a Ray cluster's address (``"auto"``, ``"ray://host:10001"``, or
     ``"local"`` for a local runtime) instead of the local pool. ``out``: write the table there
     (``.parquet`` needs pyarrow, anything else is CSV). ``progress``: show a progress bar.
+    ``on_error``: ``"raise"`` (the first failing job's lifedrive error stops the sweep) or
+    ``"record"`` (its rows carry the message in ``error``, see :func:`run_job`).
     """
+    if on_error not in ("raise", "record"):
+        raise ValueError(f"`on_error` is {on_error!r}: expected \"raise\" or \"record\"")
     points = [_check(dict(PARAMETERS, **p)) for p in points]
     maps_dir = os.fspath(maps_dir)
     trips_dir = None if trips_dir is None else os.fspath(trips_dir)
@@ -267,7 +292,7 @@ def run(points, maps_dir, *, settings=None, trips_dir=None, workers=None, addres
         if not os.path.isfile(c):
             raise FileNotFoundError(f"{c}: no such cycle file")
     todo = jobs(points)
-    args = (maps_dir, settings, trips_dir)
+    args = (maps_dir, settings, trips_dir, on_error)
     bar = _Progress(len(todo), progress)
     try:
         if address is not None:
@@ -335,7 +360,7 @@ def _run_ray(todo, args, address, bar):
 
 
 def _columns(rows):
-    cols = list(PARAMETERS) + list(RESULT_COLUMNS)
+    cols = list(PARAMETERS) + list(RESULT_COLUMNS) + ["error"]
     for r in rows:
         for k in r:
             if k not in cols:

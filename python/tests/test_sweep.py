@@ -106,6 +106,20 @@ def test_bad_sweeps_raise(short_cycles, maps_dir, tmp_path):
     with pytest.raises(ValueError, match="face_width"):
         sweep.run(sweep.grid(cycle=short_cycles[0], beta=1.0, sun_face_width_mm=-3.0), maps_dir,
                   workers=1, progress=False)
+    # A design that cannot follow the cycle (a steep start up a 5 % grade on a narrow pinion):
+    # an error, or rows that say so.
+    hard = tmp_path / "hard.csv"
+    v = [3.0 * k for k in range(7)] + [18.0] * 3
+    cycles.from_arrays(np.array(v), np.full(len(v), 0.05), step_s=1.0, name="hard").save(hard)
+    narrow = sweep.grid(pinion_face_width_mm=[0.5, 6.187], cycle=hard, beta=[1.0, 2.0])
+    with pytest.raises(ValueError, match="static strength"):
+        sweep.run(narrow, maps_dir, workers=1, progress=False)
+    rows = sweep.run(narrow, maps_dir, workers=1, progress=False, on_error="record")
+    assert [r["error"] is None for r in rows] == [False, False, True, True]
+    assert "static strength" in rows[0]["error"] and rows[0]["energy_kwh"] is None
+    assert rows[2]["energy_kwh"] > 0.0
+    with pytest.raises(ValueError, match="on_error"):
+        sweep.run(narrow, maps_dir, on_error="ignore")
     with pytest.raises(ValueError, match="trips_dir"):
         sweep.run(sweep.grid(cycle=short_cycles[0], beta=1.0, strategy="mpc", predictor="markov"),
                   maps_dir, workers=1, progress=False)
