@@ -66,6 +66,32 @@ pub(crate) fn map_f64<'py>(
         .call_method1("reshape", (shape,))
 }
 
+/// As [`map_f64`] for a fallible `f`: the first element it refuses is an error naming its
+/// index (flat, row-major) and `f`'s reason.
+pub(crate) fn try_map_f64<'py, E: std::fmt::Display>(
+    obj: &Bound<'py, PyAny>,
+    field: &str,
+    f: impl Fn(f64) -> Result<f64, E>,
+) -> PyResult<Bound<'py, PyAny>> {
+    if let Ok(x) = obj.extract::<f64>()
+        && !obj.hasattr("shape")?
+    {
+        let y = f(x).map_err(|e| errors::input(format!("`{field}`: {e}")))?;
+        return Ok(pyo3::types::PyFloat::new(obj.py(), y).into_any());
+    }
+    let arr = as_float_array(obj, field)?;
+    let shape = arr.getattr("shape")?;
+    let flat = arr.call_method1("reshape", (-1,))?;
+    let flat: PyReadonlyArray1<'_, f64> = flat.extract()?;
+    let mut out = Vec::with_capacity(flat.len());
+    for (i, &x) in flat.as_array().iter().enumerate() {
+        out.push(f(x).map_err(|e| errors::input(format!("`{field}`[{i}]: {e}")))?);
+    }
+    PyArray1::from_vec(obj.py(), out)
+        .into_any()
+        .call_method1("reshape", (shape,))
+}
+
 /// A `Vec` as a new numpy array.
 pub(crate) fn to_np<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
     PyArray1::from_slice(py, v)

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use lifedrive_fatigue::{GearPart, MinerRule, ServiceLife, WoehlerCurve, fatigue_life};
+use lifedrive_fatigue::{GearPart, LoadClass, MinerRule, ServiceLife, WoehlerCurve, fatigue_life};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -94,17 +94,17 @@ impl PyWoehlerCurve {
 
     /// Cycles to failure `N(S)` at `stress_mpa` (a float or an array).
     fn cycles<'py>(&self, stress_mpa: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-        arrays::map_f64(stress_mpa, "stress_mpa", |s| self.inner.cycles(s))
+        arrays::try_map_f64(stress_mpa, "stress_mpa", |s| self.inner.cycles(s))
     }
 
     /// Stress `S(N)` at `n_cycles` (a float or an array).
     fn stress_mpa<'py>(&self, n_cycles: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-        arrays::map_f64(n_cycles, "n_cycles", |n| self.inner.stress_mpa(n))
+        arrays::try_map_f64(n_cycles, "n_cycles", |n| self.inner.stress_mpa(n))
     }
 
     /// Damage `1 / N(S)` of one cycle at `stress_mpa` (a float or an array).
     fn damage_per_cycle<'py>(&self, stress_mpa: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-        arrays::map_f64(stress_mpa, "stress_mpa", |s| self.inner.damage_per_cycle(s))
+        arrays::try_map_f64(stress_mpa, "stress_mpa", |s| self.inner.damage_per_cycle(s))
     }
 
     /// Miner damage `sum n_i / N(S_i)` of a collective of stress classes and their cycles.
@@ -118,12 +118,10 @@ impl PyWoehlerCurve {
                 s.len()
             )));
         }
-        if let Some((i, c)) = n.iter().enumerate().find(|(_, c)| **c < 0.0) {
-            return Err(errors::input(format!(
-                "`cycles`[{i}] is {c}: expected a non-negative count"
-            )));
-        }
-        Ok(self.inner.damage_of_classes(s.into_iter().zip(n)))
+        let classes = s.into_iter().zip(n).map(|(s, n)| LoadClass::new(s, n));
+        self.inner
+            .damage_of_classes(classes)
+            .map_err(errors::fatigue)
     }
 
     /// Fatigue life `history_length / D` of a collective that takes `history_length` (km,

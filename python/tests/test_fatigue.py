@@ -47,6 +47,10 @@ def test_bad_settings_raise_with_the_rust_message():
         fatigue.WoehlerCurve(5.0, 1e6, 100.0, miner="iso_long_life")
     with pytest.raises(ValueError, match=r"cycles`\[0\]"):
         fatigue.WoehlerCurve(5.0, 1e6, 100.0).damage([100.0], [np.nan])
+    with pytest.raises(ValueError, match=r"class 1: `cycles` = -1 is invalid"):
+        fatigue.WoehlerCurve(5.0, 1e6, 100.0).damage([100.0, 200.0], [1.0, -1.0])
+    with pytest.raises(ValueError, match=r"`stress_mpa`\[1\]: `stress_mpa` = -5"):
+        fatigue.WoehlerCurve(5.0, 1e6, 100.0).cycles(np.array([100.0, -5.0]))
     with pytest.raises(lifedrive.LifedriveError):
         fatigue.service_life({})
 

@@ -57,8 +57,14 @@ impl Bearing {
 
     /// Basic rating life `L_10 = (C/P)^p` in millions of revolutions
     /// (infinite for no load).
-    pub fn l10_mrev(&self, equivalent_load_n: f64) -> f64 {
-        let p = equivalent_load_n.abs();
+    ///
+    /// # Errors
+    /// [`Error::InvalidClass`] for a NaN, infinite or negative load.
+    pub fn l10_mrev(&self, equivalent_load_n: f64) -> Result<f64, Error> {
+        Ok(self.l10_unchecked(check_value("load_n", equivalent_load_n)?))
+    }
+
+    fn l10_unchecked(&self, p: f64) -> f64 {
         if p == 0.0 {
             return f64::INFINITY;
         }
@@ -66,15 +72,22 @@ impl Bearing {
     }
 
     /// Basic rating life in hours at `speed_rad_s`: `L_10h = 1e6 L_10 / (3600 n)`
-    /// with `n` in revolutions per second.
-    pub fn l10_hours(&self, equivalent_load_n: f64, speed_rad_s: f64) -> f64 {
-        let rev_s = speed_rad_s.abs() / TAU;
-        1e6 * self.l10_mrev(equivalent_load_n) / (3600.0 * rev_s)
+    /// with `n` in revolutions per second (either sign).
+    ///
+    /// # Errors
+    /// [`Error::InvalidClass`] for a NaN, infinite or negative load or a non-finite speed.
+    pub fn l10_hours(&self, equivalent_load_n: f64, speed_rad_s: f64) -> Result<f64, Error> {
+        let rev_s = check_value("speed_rad_s", speed_rad_s.abs())? / TAU;
+        Ok(1e6 * self.l10_mrev(equivalent_load_n)? / (3600.0 * rev_s))
     }
 
     /// Damage of `revolutions` at equivalent load `P`: `N / (1e6 L_10)`.
-    pub fn damage(&self, equivalent_load_n: f64, revolutions: f64) -> f64 {
-        revolutions.abs() / (1e6 * self.l10_mrev(equivalent_load_n))
+    ///
+    /// # Errors
+    /// [`Error::InvalidClass`] for a NaN, infinite or negative load or revolution count.
+    pub fn damage(&self, equivalent_load_n: f64, revolutions: f64) -> Result<f64, Error> {
+        let n = check_value("revolutions", revolutions)?;
+        Ok(n / (1e6 * self.l10_mrev(equivalent_load_n)?))
     }
 
     /// The same law as a Woehler curve in load: `N = 1e6 (P/C)^(-p)` with no knee.
@@ -177,7 +190,8 @@ impl BearingLoadSpectrum {
         self.revolutions += n;
         self.weighted_load_p += load.powf(self.bearing.kind.exponent()) * n;
         self.duration_s += dt_s;
-        self.damage += self.bearing.damage(load, n);
+        // Both were checked above.
+        self.damage += n / (1e6 * self.bearing.l10_unchecked(load));
         self.steps += 1;
         Ok(())
     }
@@ -207,4 +221,9 @@ impl BearingLoadSpectrum {
     pub fn damage(&self) -> f64 {
         self.damage
     }
+}
+
+/// `value` if finite and >= 0, else [`Error::InvalidClass`] naming `field`.
+fn check_value(field: &'static str, value: f64) -> Result<f64, Error> {
+    crate::sn::finite_non_negative(None, field, value, "a finite number >= 0")
 }

@@ -52,6 +52,19 @@ pub enum Error {
         /// The allowed range, in words.
         expected: &'static str,
     },
+    /// A class of a load collective (or the one stress or cycle count of a damage or life
+    /// function) is NaN, infinite or negative.
+    #[error("{}`{field}` = {value} is invalid: expected {expected}", class_prefix(*.index))]
+    InvalidClass {
+        /// 0-based index of the class in the collective (`None` for a single value).
+        index: Option<usize>,
+        /// The quantity (`stress_mpa`, `cycles`; for bearings `load_n`, `revolutions`).
+        field: &'static str,
+        /// The offending value.
+        value: f64,
+        /// The allowed range, in words.
+        expected: &'static str,
+    },
     /// Two spectra or accumulators cannot be merged.
     #[error("cannot merge: {reason}")]
     Incompatible {
@@ -147,6 +160,11 @@ impl Error {
             },
         }
     }
+}
+
+/// `class 3: ` for an indexed class, nothing for a single value.
+fn class_prefix(index: Option<usize>) -> String {
+    index.map_or_else(String::new, |i| format!("class {i}: "))
 }
 
 /// Records an [`Error::Implausible`] for `field` if `value` is outside `range`.

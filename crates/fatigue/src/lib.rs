@@ -41,8 +41,8 @@ pub use part::{
     PartRecorder, PittingSpec,
 };
 pub use sn::{
-    BendingLifeLine, CurveOptions, LongLife, MinerRule, PittingLifeLine, StaticConvention,
-    WoehlerCurve, life_factor_y_nt, life_factor_z_nt,
+    BelowKnee, BendingLifeLine, CurveOptions, LoadClass, LongLife, MinerRule, PittingLifeLine,
+    StaticConvention, WoehlerCurve, WoehlerCurveSpec, life_factor_y_nt, life_factor_z_nt,
 };
-pub use spectrum::{ClassValue, FlankSpectrum, StressHistogram};
+pub use spectrum::{ClassValue, FlankSpectrum, NormalisedClass, StressHistogram};
 pub use step::{StepDamage, StressLaw};

@@ -1,7 +1,7 @@
 //! A gear part: one member of a mesh with its failure modes, validated from
 //! a plain specification (RON), and the recorder of its load history.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
@@ -18,7 +18,7 @@ use crate::geometry::{GearPair, MeshGeometry};
 use crate::life::fatigue_life;
 use crate::material::PairMaterials;
 use crate::sn::{CurveOptions, PittingLifeLine, WoehlerCurve};
-use crate::spectrum::FlankSpectrum;
+use crate::spectrum::{ClassValue, FlankSpectrum};
 use crate::step::{StepDamage, StressLaw, check_step};
 
 /// Which member of the mesh the part is.
@@ -93,6 +93,12 @@ fn default_class_width() -> f64 {
     10.0
 }
 
+/// A file without `spectrum_class_value` reads its recorded spectra at the classes' upper
+/// limits (conservative), as files did before the field existed.
+fn default_class_value() -> ClassValue {
+    ClassValue::Upper
+}
+
 /// A gear part as written in a RON file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -127,6 +133,10 @@ pub struct GearPartSpec {
     /// Class width of the recorded stress spectra in N/mm^2.
     #[serde(default = "default_class_width")]
     pub spectrum_class_width_mpa: f64,
+    /// Which stress of its limits stands for a class of the recorded spectra (`Upper` if the
+    /// file leaves it out).
+    #[serde(default = "default_class_value")]
+    pub spectrum_class_value: ClassValue,
 }
 
 impl GearPartSpec {
@@ -281,6 +291,8 @@ pub struct GearPart {
     pitting: StepDamage,
     bending: Option<RootMode>,
     class_width_mpa: f64,
+    /// The file the part was read from, if any (names it in a model's errors).
+    source_file: Option<PathBuf>,
 }
 
 impl GearPart {
@@ -458,6 +470,7 @@ impl GearPart {
             pitting,
             bending,
             class_width_mpa,
+            source_file: None,
         })
     }
 
@@ -483,7 +496,8 @@ impl GearPart {
         options: LoadOptions,
     ) -> Result<(Self, Vec<Error>), Error> {
         let spec = GearPartSpec::from_ron_str(text, file)?;
-        let part = Self::from_spec(&spec).map_err(|e| e.in_text(text, file))?;
+        let mut part = Self::from_spec(&spec).map_err(|e| e.in_text(text, file))?;
+        part.source_file = Some(file.to_path_buf());
         let mut warnings = spec
             .implausible()
             .into_iter()
@@ -529,7 +543,21 @@ impl GearPart {
     pub fn with_face_width(&self, face_width_mm: f64) -> Result<Self, Error> {
         let mut spec = self.spec.clone();
         spec.mesh.face_width_mm = face_width_mm;
-        Self::from_spec(&spec)
+        self.respecified(&spec)
+    }
+
+    /// A part from `spec` that keeps this part's source file.
+    fn respecified(&self, spec: &GearPartSpec) -> Result<Self, Error> {
+        let mut part = Self::from_spec(spec)?;
+        part.source_file.clone_from(&self.source_file);
+        Ok(part)
+    }
+
+    /// The file the part was read from ([`GearPart::load_ron`], or the name given to
+    /// [`GearPart::from_ron_str`]); `None` for a part built from a spec in code. Parts derived
+    /// from it ([`GearPart::with_face_width`], [`GearPart::with_curve_options`]) keep it.
+    pub fn source_file(&self) -> Option<&Path> {
+        self.source_file.as_deref()
     }
 
     /// The part's name.
@@ -604,6 +632,11 @@ impl GearPart {
         self.class_width_mpa
     }
 
+    /// Which stress of its limits stands for a class of the recorded spectra.
+    pub fn spectrum_class_value(&self) -> ClassValue {
+        self.spec.spectrum_class_value
+    }
+
     /// Input torque at the pitting knee (stress `S_D`).
     pub fn knee_torque_nm(&self) -> f64 {
         self.pitting.knee_torque_nm()
@@ -637,7 +670,7 @@ impl GearPart {
         if let Some(b) = spec.bending.as_mut() {
             b.curve = options;
         }
-        Self::from_spec(&spec)
+        self.respecified(&spec)
     }
 }
 
@@ -656,10 +689,10 @@ pub struct ModeRecord {
 
 impl ModeRecord {
     /// `class_width_mpa` was validated with the part.
-    fn new(class_width_mpa: f64) -> Self {
+    fn new(class_width_mpa: f64, class_value: ClassValue) -> Self {
         Self {
             damage: FlankDamage::default(),
-            spectrum: FlankSpectrum::with_valid_width(class_width_mpa),
+            spectrum: FlankSpectrum::with_valid_width(class_width_mpa, class_value),
             overload_cycles: FlankDamage::default(),
             max_stress_mpa: FlankDamage::default(),
         }
@@ -673,7 +706,8 @@ impl ModeRecord {
         cycles: f64,
     ) -> Result<(), Error> {
         let stress = step.stress_mpa(torque_nm);
-        let d = step.curve().damage(stress, cycles);
+        // Stress and cycles come from a checked step.
+        let d = step.curve().damage_unchecked(stress, cycles);
         self.damage += FlankDamage::on(flank, d);
         if step.curve().is_overload(stress) {
             self.overload_cycles += FlankDamage::on(flank, cycles);
@@ -749,7 +783,7 @@ pub struct PartRecorder<'a> {
 impl<'a> PartRecorder<'a> {
     /// An empty recorder for `part`.
     pub fn new(part: &'a GearPart) -> Self {
-        let record = || ModeRecord::new(part.class_width_mpa);
+        let record = || ModeRecord::new(part.class_width_mpa, part.spec.spectrum_class_value);
         Self {
             part,
             steps: 0,

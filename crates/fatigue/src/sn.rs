@@ -6,6 +6,8 @@
 //! marks the stress beyond which a cycle is an overload rather than ordinary
 //! fatigue.
 
+use std::borrow::Borrow;
+
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, in_range, positive};
@@ -165,6 +167,9 @@ pub enum StaticConvention {
 }
 
 /// Options of the gear S-N curve constructors.
+///
+/// `CurveOptions::default()` takes [`MinerRule::default()`] (elementary), the one default of
+/// the crate.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct CurveOptions {
@@ -174,11 +179,158 @@ pub struct CurveOptions {
     pub static_convention: StaticConvention,
 }
 
+/// One class of a load collective: `cycles` load cycles at stress amplitude `stress_mpa`.
+///
+/// The damage functions of [`WoehlerCurve`] refuse a class whose stress or cycle count is
+/// NaN, infinite or negative, naming its index ([`Error::InvalidClass`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoadClass {
+    /// Stress amplitude, N/mm^2 (finite, >= 0).
+    pub stress_mpa: f64,
+    /// Load cycles at that stress (finite, >= 0; fractional cycles are kept).
+    pub cycles: f64,
+}
+
+impl LoadClass {
+    /// `cycles` load cycles at `stress_mpa`.
+    pub fn new(stress_mpa: f64, cycles: f64) -> Self {
+        Self { stress_mpa, cycles }
+    }
+
+    /// This class, or [`Error::InvalidClass`] naming `index` and the bad value.
+    ///
+    /// # Errors
+    /// [`Error::InvalidClass`] for a NaN, infinite or negative stress or cycle count.
+    pub fn checked(self, index: Option<usize>) -> Result<Self, Error> {
+        check_stress(index, self.stress_mpa)?;
+        check_cycles(index, self.cycles)?;
+        Ok(self)
+    }
+}
+
+fn check_stress(index: Option<usize>, stress_mpa: f64) -> Result<f64, Error> {
+    finite_non_negative(index, "stress_mpa", stress_mpa, "a finite stress amplitude >= 0")
+}
+
+fn check_cycles(index: Option<usize>, cycles: f64) -> Result<f64, Error> {
+    finite_non_negative(index, "cycles", cycles, "a finite number of cycles >= 0")
+}
+
+/// `value` if finite and >= 0, else [`Error::InvalidClass`] naming the class and `field`.
+pub(crate) fn finite_non_negative(
+    index: Option<usize>,
+    field: &'static str,
+    value: f64,
+    expected: &'static str,
+) -> Result<f64, Error> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(Error::InvalidClass {
+            index,
+            field,
+            value,
+            expected,
+        })
+    }
+}
+
+/// How a Woehler curve continues below its knee, as written in a file.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum BelowKnee {
+    /// `k_2` by a Miner variant ([`MinerRule::k_2`]).
+    Miner(MinerRule),
+    /// `k_2` given directly (`inf`: no damage below the knee).
+    Slope(f64),
+}
+
+/// A Woehler curve as written in a RON file; [`WoehlerCurve`] (de)serialises through it and
+/// validates on the way in.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WoehlerCurveSpec {
+    /// Slope above the knee.
+    pub k_1: f64,
+    /// Cycles at the knee.
+    pub nd_cycles: f64,
+    /// Stress at the knee, N/mm^2.
+    pub sd_mpa: f64,
+    /// The slope below the knee, by Miner variant or given.
+    pub below_knee: BelowKnee,
+    /// Static limit, N/mm^2 (`None`: no static limit).
+    #[serde(default)]
+    pub static_limit_mpa: Option<f64>,
+    /// Slope of the standard's declining long-life line, if known.
+    #[serde(default)]
+    pub long_life_slope: Option<f64>,
+    /// Scatter in cycles `N_10/N_90` (1: none).
+    #[serde(default = "one")]
+    pub tn: f64,
+    /// Scatter in stress `S_10/S_90` (1: none).
+    #[serde(default = "one")]
+    pub ts: f64,
+    /// The failure probability the curve stands for.
+    #[serde(default = "half")]
+    pub failure_probability: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn half() -> f64 {
+    0.5
+}
+
+impl TryFrom<WoehlerCurveSpec> for WoehlerCurve {
+    type Error = Error;
+
+    fn try_from(s: WoehlerCurveSpec) -> Result<Self, Error> {
+        let mut c = Self::new(s.k_1, s.nd_cycles, s.sd_mpa)?;
+        if let Some(k) = s.long_life_slope {
+            c = c.with_long_life_slope(k)?;
+        }
+        c = match s.below_knee {
+            BelowKnee::Miner(rule) => c.with_miner(rule)?,
+            BelowKnee::Slope(k_2) => c.with_k_2(k_2)?,
+        };
+        if let Some(limit) = s.static_limit_mpa {
+            c = c.with_static_limit(limit)?;
+        }
+        c.with_scatter(Some(s.tn), Some(s.ts), s.failure_probability)
+    }
+}
+
+impl From<WoehlerCurve> for WoehlerCurveSpec {
+    fn from(c: WoehlerCurve) -> Self {
+        Self {
+            k_1: c.k_1,
+            nd_cycles: c.nd_cycles,
+            sd_mpa: c.sd_mpa,
+            below_knee: match c.miner {
+                Some(rule) => BelowKnee::Miner(rule),
+                None => BelowKnee::Slope(c.k_2),
+            },
+            static_limit_mpa: c.static_mpa.is_finite().then_some(c.static_mpa),
+            long_life_slope: c.long_life_k,
+            tn: c.tn,
+            ts: c.ts,
+            failure_probability: c.failure_probability,
+        }
+    }
+}
+
 /// A Woehler curve `N = N_D (S/S_D)^(-k)` (pyLife's `WoehlerCurve`).
-#[derive(Debug, Clone, Copy, PartialEq)]
+///
+/// Serialises as a [`WoehlerCurveSpec`] (validated when read back).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "WoehlerCurveSpec", into = "WoehlerCurveSpec")]
 pub struct WoehlerCurve {
     k_1: f64,
     k_2: f64,
+    /// The Miner variant that set `k_2`; `None` if `k_2` was given directly.
+    miner: Option<MinerRule>,
     nd_cycles: f64,
     sd_mpa: f64,
     static_mpa: f64,
@@ -189,17 +341,22 @@ pub struct WoehlerCurve {
 }
 
 impl WoehlerCurve {
-    /// A curve with slope `k_1` above the knee at (`nd_cycles`, `sd_mpa`),
-    /// `k_2 = infinity` below it (pyLife's default), no static limit, no
-    /// scatter, 50 % failure probability.
+    /// A curve with slope `k_1` above the knee at (`nd_cycles`, `sd_mpa`), `k_2` by
+    /// [`MinerRule::default()`] (elementary: `k_2 = k_1`, the crate's one default; choose
+    /// another with [`WoehlerCurve::with_miner`]), no static limit, no scatter, 50 % failure
+    /// probability.
     ///
     /// # Errors
     /// [`Error::InvalidField`] for a non-positive or non-finite `k_1`, `nd_cycles`
     /// or `sd_mpa`.
     pub fn new(k_1: f64, nd_cycles: f64, sd_mpa: f64) -> Result<Self, Error> {
+        let k_1 = positive("k_1", k_1)?;
+        let rule = MinerRule::default();
         Ok(Self {
-            k_1: positive("k_1", k_1)?,
-            k_2: f64::INFINITY,
+            k_1,
+            // Elementary needs no long-life slope, so the default always has its k_2.
+            k_2: rule.k_2(k_1, None).unwrap_or(k_1),
+            miner: Some(rule),
             nd_cycles: positive("nd_cycles", nd_cycles)?,
             sd_mpa: positive("sd_mpa", sd_mpa)?,
             static_mpa: f64::INFINITY,
@@ -210,7 +367,8 @@ impl WoehlerCurve {
         })
     }
 
-    /// Sets the slope below the knee (`infinity` allowed).
+    /// Sets the slope below the knee (`infinity` allowed); the curve then names no Miner
+    /// variant ([`WoehlerCurve::miner`] is `None`).
     ///
     /// # Errors
     /// [`Error::InvalidField`] for `k_2 <= 0` or NaN.
@@ -223,6 +381,7 @@ impl WoehlerCurve {
             });
         }
         self.k_2 = k_2;
+        self.miner = None;
         Ok(self)
     }
 
@@ -240,7 +399,9 @@ impl WoehlerCurve {
                          this curve has none (set it with with_long_life_slope)"
                     .to_string(),
             })?;
-        self.with_k_2(k_2)
+        let mut c = self.with_k_2(k_2)?;
+        c.miner = Some(rule);
+        Ok(c)
     }
 
     /// Records the slope of the standard's declining long-life line.
@@ -249,6 +410,10 @@ impl WoehlerCurve {
     /// [`Error::InvalidField`] for a non-positive or non-finite slope.
     pub fn with_long_life_slope(mut self, k: f64) -> Result<Self, Error> {
         self.long_life_k = Some(positive("long_life_k", k)?);
+        // A curve on the long-life line follows its new slope.
+        if self.miner == Some(MinerRule::IsoLongLife) {
+            self.k_2 = k;
+        }
         Ok(self)
     }
 
@@ -444,10 +609,16 @@ impl WoehlerCurve {
     /// Cycles to failure at the static limit (0 when none is set).
     pub fn static_cycles(&self) -> f64 {
         if self.static_mpa.is_finite() {
-            self.cycles(self.static_mpa)
+            self.cycles_unchecked(self.static_mpa)
         } else {
             0.0
         }
+    }
+
+    /// The Miner variant that set `k_2`, or `None` if `k_2` was given directly
+    /// ([`WoehlerCurve::with_k_2`]).
+    pub fn miner(&self) -> Option<MinerRule> {
+        self.miner
     }
 
     /// Slope of the standard's declining long-life line, when known.
@@ -470,9 +641,17 @@ impl WoehlerCurve {
         self.failure_probability
     }
 
-    /// Cycles to failure `N(S)` at stress amplitude `S` (infinite at 0 and,
-    /// with `k_2 = infinity`, below the knee).
-    pub fn cycles(&self, stress_mpa: f64) -> f64 {
+    /// Cycles to failure `N(S)` at stress amplitude `S` (infinite at 0 and, with
+    /// `k_2 = infinity`, below the knee).
+    ///
+    /// # Errors
+    /// [`Error::InvalidClass`] for a NaN, infinite or negative stress.
+    pub fn cycles(&self, stress_mpa: f64) -> Result<f64, Error> {
+        Ok(self.cycles_unchecked(check_stress(None, stress_mpa)?))
+    }
+
+    /// `N(S)` for a stress validated by the caller (`|S|` is used).
+    pub(crate) fn cycles_unchecked(&self, stress_mpa: f64) -> f64 {
         let s = stress_mpa.abs();
         let k = if s >= self.sd_mpa { self.k_1 } else { self.k_2 };
         if k.is_infinite() || s == 0.0 {
@@ -481,36 +660,76 @@ impl WoehlerCurve {
         self.nd_cycles * (s / self.sd_mpa).powf(-k)
     }
 
-    /// The stress at which the curve gives `n_cycles` cycles to failure (`S_D`
-    /// beyond the knee when `k_2` is infinite).
-    pub fn stress_mpa(&self, n_cycles: f64) -> f64 {
+    /// The stress at which the curve gives `n_cycles` cycles to failure (`S_D` beyond the
+    /// knee when `k_2` is infinite; infinite at 0 cycles).
+    ///
+    /// # Errors
+    /// [`Error::InvalidClass`] for a NaN, infinite or negative cycle count.
+    pub fn stress_mpa(&self, n_cycles: f64) -> Result<f64, Error> {
+        let n_cycles = check_cycles(None, n_cycles)?;
         let k = if n_cycles <= self.nd_cycles {
             self.k_1
         } else {
             self.k_2
         };
         if k.is_infinite() {
-            return self.sd_mpa;
+            return Ok(self.sd_mpa);
         }
-        self.sd_mpa * (n_cycles / self.nd_cycles).powf(-1.0 / k)
+        Ok(self.sd_mpa * (n_cycles / self.nd_cycles).powf(-1.0 / k))
     }
 
     /// Damage of one load cycle at stress `S`: `1 / N(S)`.
-    pub fn damage_per_cycle(&self, stress_mpa: f64) -> f64 {
-        1.0 / self.cycles(stress_mpa)
+    ///
+    /// # Errors
+    /// As [`WoehlerCurve::cycles`].
+    pub fn damage_per_cycle(&self, stress_mpa: f64) -> Result<f64, Error> {
+        Ok(1.0 / self.cycles(stress_mpa)?)
     }
 
     /// Damage of `n` cycles at stress `S`: `n / N(S)`.
-    pub fn damage(&self, stress_mpa: f64, cycles: f64) -> f64 {
-        cycles * self.damage_per_cycle(stress_mpa)
+    ///
+    /// # Errors
+    /// [`Error::InvalidClass`] for a NaN, infinite or negative stress or cycle count.
+    pub fn damage(&self, stress_mpa: f64, cycles: f64) -> Result<f64, Error> {
+        let c = LoadClass::new(stress_mpa, cycles).checked(None)?;
+        Ok(self.damage_unchecked(c.stress_mpa, c.cycles))
     }
 
-    /// Damage of a set of `(stress, cycles)` classes: `sum n_i / N(S_i)`.
-    pub fn damage_of_classes<I>(&self, classes: I) -> f64
+    /// `n / N(S)` for inputs validated by the caller.
+    pub(crate) fn damage_unchecked(&self, stress_mpa: f64, cycles: f64) -> f64 {
+        cycles / self.cycles_unchecked(stress_mpa)
+    }
+
+    /// Damage of a load collective: `sum n_i / N(S_i)` (Miner's sum under this curve's `k_2`).
+    ///
+    /// # Errors
+    /// [`Error::InvalidClass`] naming the index and the value of the first class with a NaN,
+    /// infinite or negative stress or cycle count.
+    pub fn damage_of_classes<I>(&self, classes: I) -> Result<f64, Error>
     where
-        I: IntoIterator<Item = (f64, f64)>,
+        I: IntoIterator,
+        I::Item: Borrow<LoadClass>,
     {
-        classes.into_iter().map(|(s, n)| self.damage(s, n)).sum()
+        let mut sum = 0.0;
+        for (i, c) in classes.into_iter().enumerate() {
+            let c = c.borrow().checked(Some(i))?;
+            sum += self.damage_unchecked(c.stress_mpa, c.cycles);
+        }
+        Ok(sum)
+    }
+
+    /// Fatigue life of a collective that stands for `history_length` (km, hours,
+    /// repetitions: the life comes in the same unit): `history_length / D`, infinite for no
+    /// damage.
+    ///
+    /// # Errors
+    /// As [`WoehlerCurve::damage_of_classes`] and [`crate::fatigue_life`].
+    pub fn life_of_classes<I>(&self, classes: I, history_length: f64) -> Result<f64, Error>
+    where
+        I: IntoIterator,
+        I::Item: Borrow<LoadClass>,
+    {
+        crate::fatigue_life(history_length, self.damage_of_classes(classes)?)
     }
 
     /// Whether a stress exceeds the static limit (an overload, not ordinary fatigue).

@@ -1,21 +1,22 @@
 //! Load spectra: load cycles per stress class (a revolutions-at-level count,
 //! the load duration distribution of ISO 6336-6), per flank.
 //!
-//! Classes are `[i w, (i + 1) w)` for class width `w` in N/mm^2. Spectra are
-//! built incrementally, merge, and can be read with stress as a fraction of
-//! a reference (the paper's Fig. 6 "normalised stress").
+//! Classes are `[i w, (i + 1) w)` for class width `w` in N/mm^2; which stress of its
+//! class stands for a class's cycles ([`ClassValue`]) is chosen when the histogram is made.
+//! Spectra are built incrementally, merge, and can be read with stress as a fraction of a
+//! reference (the paper's Fig. 6 "normalised stress").
 
 use serde::{Deserialize, Serialize};
 
 use crate::cycles::Flank;
 use crate::error::{Error, positive};
-use crate::sn::WoehlerCurve;
+use crate::sn::{LoadClass, WoehlerCurve};
 
-/// Which stress stands for a class when its damage is computed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+/// Which stress stands for a class when its damage is computed: a convention, chosen at
+/// construction ([`StressHistogram::new`]); there is no default.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ClassValue {
     /// The upper limit (conservative; pyLife's `use_class_right`).
-    #[default]
     Upper,
     /// The middle of the class.
     Middle,
@@ -23,21 +24,33 @@ pub enum ClassValue {
     Lower,
 }
 
+/// A class of a histogram read with its stress as a fraction of a reference stress.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct NormalisedClass {
+    /// The class's stress over the reference.
+    pub stress_ratio: f64,
+    /// Load cycles in the class.
+    pub cycles: f64,
+}
+
 /// Cycles per stress class for one flank.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StressHistogram {
     class_width_mpa: f64,
+    class_value: ClassValue,
     cycles: Vec<f64>,
 }
 
 impl StressHistogram {
-    /// An empty histogram with classes `class_width_mpa` wide.
+    /// An empty histogram with classes `class_width_mpa` wide, each class standing for the
+    /// stress `class_value` of its limits in [`StressHistogram::classes`] and the damage.
     ///
     /// # Errors
     /// [`Error::InvalidField`] for a non-positive or non-finite width.
-    pub fn new(class_width_mpa: f64) -> Result<Self, Error> {
+    pub fn new(class_width_mpa: f64, class_value: ClassValue) -> Result<Self, Error> {
         Ok(Self {
             class_width_mpa: positive("class_width_mpa", class_width_mpa)?,
+            class_value,
             cycles: Vec::new(),
         })
     }
@@ -45,6 +58,20 @@ impl StressHistogram {
     /// The class width in N/mm^2.
     pub fn class_width_mpa(&self) -> f64 {
         self.class_width_mpa
+    }
+
+    /// Which stress of its limits stands for a class.
+    pub fn class_value(&self) -> ClassValue {
+        self.class_value
+    }
+
+    /// The same counts with another stress standing for each class (to bracket a damage
+    /// between the classes' lower and upper limits, say).
+    pub fn with_class_value(&self, class_value: ClassValue) -> Self {
+        Self {
+            class_value,
+            ..self.clone()
+        }
     }
 
     /// The class index of `stress_mpa`.
@@ -91,8 +118,16 @@ impl StressHistogram {
     /// Adds another histogram's cycles class by class.
     ///
     /// # Errors
-    /// [`Error::Incompatible`] when the class widths differ.
+    /// [`Error::Incompatible`] when the class widths or class values differ.
     pub fn merge(&mut self, other: &Self) -> Result<(), Error> {
+        if self.class_value != other.class_value {
+            return Err(Error::Incompatible {
+                reason: format!(
+                    "class values {:?} and {:?} differ",
+                    self.class_value, other.class_value
+                ),
+            });
+        }
         if self.class_width_mpa != other.class_width_mpa {
             return Err(Error::Incompatible {
                 reason: format!(
@@ -120,46 +155,47 @@ impl StressHistogram {
         self.cycles.iter().sum()
     }
 
-    /// The stress standing for class `i`.
-    pub fn class_stress_mpa(&self, i: usize, value: ClassValue) -> f64 {
+    /// The stress standing for class `i` (by the histogram's [`ClassValue`]).
+    pub fn class_stress_mpa(&self, i: usize) -> f64 {
         let lo = i as f64 * self.class_width_mpa;
-        match value {
+        match self.class_value {
             ClassValue::Upper => lo + self.class_width_mpa,
             ClassValue::Middle => lo + 0.5 * self.class_width_mpa,
             ClassValue::Lower => lo,
         }
     }
 
-    /// Non-empty classes as `(stress_mpa, cycles)`.
-    pub fn classes(&self, value: ClassValue) -> impl Iterator<Item = (f64, f64)> + '_ {
+    /// The non-empty classes, each at its class value's stress.
+    pub fn classes(&self) -> impl Iterator<Item = LoadClass> + '_ {
         self.cycles
             .iter()
             .enumerate()
             .filter(|(_, n)| **n > 0.0)
-            .map(move |(i, &n)| (self.class_stress_mpa(i, value), n))
+            .map(move |(i, &n)| LoadClass::new(self.class_stress_mpa(i), n))
     }
 
-    /// Non-empty classes with the stress as a fraction of `reference_mpa`.
-    pub fn normalised(
-        &self,
-        reference_mpa: f64,
-        value: ClassValue,
-    ) -> impl Iterator<Item = (f64, f64)> + '_ {
-        self.classes(value)
-            .map(move |(s, n)| (s / reference_mpa, n))
+    /// The non-empty classes with the stress as a fraction of `reference_mpa`.
+    pub fn normalised(&self, reference_mpa: f64) -> impl Iterator<Item = NormalisedClass> + '_ {
+        self.classes().map(move |c| NormalisedClass {
+            stress_ratio: c.stress_mpa / reference_mpa,
+            cycles: c.cycles,
+        })
     }
 
-    /// Damage of the histogram on `curve`, each class at its `value` stress.
-    pub fn damage(&self, curve: &WoehlerCurve, value: ClassValue) -> f64 {
-        curve.damage_of_classes(self.classes(value))
+    /// Damage of the histogram on `curve`, each class at its class value's stress.
+    pub fn damage(&self, curve: &WoehlerCurve) -> f64 {
+        // Stresses and cycles were checked when added.
+        self.classes()
+            .map(|c| curve.damage_unchecked(c.stress_mpa, c.cycles))
+            .sum()
     }
 
     /// Damage-equivalent stress `(sum n_i S_i^k / sum n_i)^(1/k)` for slope `k`
     /// (0 for an empty histogram).
-    pub fn equivalent_stress_mpa(&self, k: f64, value: ClassValue) -> f64 {
-        let (num, den) = self
-            .classes(value)
-            .fold((0.0, 0.0), |(a, b), (s, n)| (a + n * s.powf(k), b + n));
+    pub fn equivalent_stress_mpa(&self, k: f64) -> f64 {
+        let (num, den) = self.classes().fold((0.0, 0.0), |(a, b), c| {
+            (a + c.cycles * c.stress_mpa.powf(k), b + c.cycles)
+        });
         if den > 0.0 {
             (num / den).powf(1.0 / k)
         } else {
@@ -178,21 +214,22 @@ pub struct FlankSpectrum {
 }
 
 impl FlankSpectrum {
-    /// Empty spectra with classes `class_width_mpa` wide.
+    /// Empty spectra with classes `class_width_mpa` wide, each standing for `class_value`.
     ///
     /// # Errors
     /// [`Error::InvalidField`] for a bad width.
-    pub fn new(class_width_mpa: f64) -> Result<Self, Error> {
+    pub fn new(class_width_mpa: f64, class_value: ClassValue) -> Result<Self, Error> {
         Ok(Self {
-            drive: StressHistogram::new(class_width_mpa)?,
-            coast: StressHistogram::new(class_width_mpa)?,
+            drive: StressHistogram::new(class_width_mpa, class_value)?,
+            coast: StressHistogram::new(class_width_mpa, class_value)?,
         })
     }
 
     /// Empty spectra for a width validated elsewhere.
-    pub(crate) fn with_valid_width(class_width_mpa: f64) -> Self {
+    pub(crate) fn with_valid_width(class_width_mpa: f64, class_value: ClassValue) -> Self {
         let h = StressHistogram {
             class_width_mpa,
+            class_value,
             cycles: Vec::new(),
         };
         Self {
@@ -223,7 +260,7 @@ impl FlankSpectrum {
     /// Merges both flanks of `other`.
     ///
     /// # Errors
-    /// [`Error::Incompatible`] when the class widths differ.
+    /// [`Error::Incompatible`] when the class widths or values differ.
     pub fn merge(&mut self, other: &Self) -> Result<(), Error> {
         self.drive.merge(&other.drive)?;
         self.coast.merge(&other.coast)

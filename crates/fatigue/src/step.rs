@@ -284,7 +284,7 @@ impl StepDamage {
     /// the reference for accuracy tests.
     pub fn exact_increment(&self, torque_nm: f64, speed_rad_s: f64, dt_s: f64) -> f64 {
         let n = self.cycles_per_rad * speed_rad_s.abs() * dt_s;
-        self.curve.damage(self.law.stress(torque_nm), n)
+        self.curve.damage_unchecked(self.law.stress(torque_nm), n)
     }
 
     /// Worst-case relative error of [`StepDamage::increment`] against

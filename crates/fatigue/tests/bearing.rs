@@ -16,19 +16,24 @@ fn basic_rating_life() {
     let roller = Bearing::new(BearingKind::Roller, 20_000.0).unwrap();
     assert_eq!(BearingKind::Ball.exponent(), 3.0);
     assert_eq!(BearingKind::Roller.exponent(), 10.0 / 3.0);
-    rel("L10 ball", ball.l10_mrev(2000.0), 1000.0, 1e-12);
+    rel("L10 ball", ball.l10_mrev(2000.0).unwrap(), 1000.0, 1e-12);
     rel(
         "L10 roller",
-        roller.l10_mrev(2000.0),
+        roller.l10_mrev(2000.0).unwrap(),
         10f64.powf(10.0 / 3.0),
         1e-12,
     );
-    assert_eq!(ball.l10_mrev(0.0), f64::INFINITY);
+    assert_eq!(ball.l10_mrev(0.0).unwrap(), f64::INFINITY);
     // 1000 million revolutions at 1000 rpm: 1e9/(1000*60) = 16 667 h.
     let w = 1000.0 * TAU / 60.0;
-    rel("L10h", ball.l10_hours(2000.0, w), 1e9 / 60_000.0, 1e-12);
+    rel(
+        "L10h",
+        ball.l10_hours(2000.0, w).unwrap(),
+        1e9 / 60_000.0,
+        1e-12,
+    );
     // The damage reaches 1 at L10.
-    rel("D at L10", ball.damage(2000.0, 1e9), 1.0, 1e-12);
+    rel("D at L10", ball.damage(2000.0, 1e9).unwrap(), 1.0, 1e-12);
     rel(
         "P = X Fr + Y Fa",
         equivalent_load_n(0.56, 1.5, 1000.0, -200.0),
@@ -67,7 +72,7 @@ fn equivalent_load_of_a_varying_spectrum() {
     let (n1, n2) = (300.0 / TAU, 300.0 / TAU);
     let pm = ((1000f64.powf(p) * n1 + 4000f64.powf(p) * n2) / (n1 + n2)).powf(1.0 / p);
     rel("P_m", s.equivalent_load_n(), pm, 1e-12);
-    rel("damage", s.damage(), b.damage(pm, n1 + n2), 1e-12);
+    rel("damage", s.damage(), b.damage(pm, n1 + n2).unwrap(), 1e-12);
     rel("revolutions", s.revolutions(), n1 + n2, 1e-12);
     assert_eq!(BearingLoadSpectrum::new(b).equivalent_load_n(), 0.0);
 }
@@ -79,7 +84,7 @@ fn bearing_step_damage_matches_the_exact_law() {
     let step = b.step_damage(150.0, 0.8).unwrap();
     let (t, w, dt) = (25.0, 2000.0, 1.0);
     let revs = 0.8 * w * dt / TAU;
-    let exact = b.damage(150.0 * t, revs);
+    let exact = b.damage(150.0 * t, revs).unwrap();
     rel("step", step.increment(t, w, dt), exact, 1e-12);
     rel("step coast", step.increment(-t, w, dt), exact, 1e-12);
     assert!(step.relative_error_bound() < 1e-10);

@@ -5,8 +5,9 @@ use std::path::Path;
 
 use lifedrive_fatigue::contact::{DynamicFactor, InfluenceFactors, dynamic_factor_din3990};
 use lifedrive_fatigue::{
-    Arrangement, Bearing, BearingKind, BearingLoadSpectrum, Error, GearPart, GearPartSpec,
-    MinerRule, ServiceLife, StepDamage, StressHistogram, StressLaw, WoehlerCurve, fatigue_life,
+    Arrangement, Bearing, BearingKind, BearingLoadSpectrum, ClassValue, Error, GearPart,
+    GearPartSpec, MinerRule, ServiceLife, StepDamage, StressHistogram, StressLaw, WoehlerCurve,
+    fatigue_life,
 };
 
 fn sun_text() -> String {
@@ -371,12 +372,12 @@ fn sets_lives_spectra_and_bearings() {
     );
     assert_eq!(fatigue_life(1.0, 0.0).unwrap(), f64::INFINITY);
     assert!(
-        StressHistogram::new(-1.0)
+        StressHistogram::new(-1.0, ClassValue::Upper)
             .unwrap_err()
             .to_string()
             .contains("class_width_mpa")
     );
-    let mut h = StressHistogram::new(1.0).unwrap();
+    let mut h = StressHistogram::new(1.0, ClassValue::Upper).unwrap();
     assert!(
         h.add(f64::NAN, 1.0)
             .unwrap_err()

@@ -61,8 +61,8 @@ proptest! {
         // Merged spectra give the summed spectrum damage.
         let c = part.pitting_curve();
         prop_assert!(close(
-            hw.drive.damage(c, ClassValue::Upper),
-            hm.drive.damage(c, ClassValue::Upper),
+            hw.drive.damage(c),
+            hm.drive.damage(c),
             1e-12
         ));
     }
@@ -82,8 +82,10 @@ proptest! {
         // The spectrum brackets it: class lower limits below, upper limits above.
         let c = part.pitting_curve();
         let s = &rec.pitting().spectrum;
-        let lo = s.drive.damage(c, ClassValue::Lower) + s.coast.damage(c, ClassValue::Lower);
-        let hi = s.drive.damage(c, ClassValue::Upper) + s.coast.damage(c, ClassValue::Upper);
+        let at = |v: ClassValue| {
+            s.drive.with_class_value(v).damage(c) + s.coast.with_class_value(v).damage(c)
+        };
+        let (lo, hi) = (at(ClassValue::Lower), at(ClassValue::Upper));
         let exact = d.drive + d.coast;
         prop_assert!(lo <= exact * (1.0 + 1e-12) && exact <= hi * (1.0 + 1e-12));
     }
@@ -97,8 +99,8 @@ proptest! {
     ) {
         for miner in [MinerRule::Original, MinerRule::Elementary, MinerRule::Haibach, MinerRule::IsoLongLife] {
             let c = curve(miner);
-            prop_assert!(c.damage_per_cycle(s1) <= c.damage_per_cycle(s1 + ds));
-            prop_assert!(close(c.damage(s1, a * n), a * c.damage(s1, n), 1e-14));
+            prop_assert!(c.damage_per_cycle(s1).unwrap() <= c.damage_per_cycle(s1 + ds).unwrap());
+            prop_assert!(close(c.damage(s1, a * n).unwrap(), a * c.damage(s1, n).unwrap(), 1e-14));
         }
         // The fast increment is monotone in |T| too.
         let part = sun();
@@ -111,12 +113,12 @@ proptest! {
 
     #[test]
     fn haibach_lies_between_original_and_elementary(s in 1.0..4000.0f64, n in 0.0..1e10f64) {
-        let o = curve(MinerRule::Original).damage(s, n);
-        let h = curve(MinerRule::Haibach).damage(s, n);
-        let e = curve(MinerRule::Elementary).damage(s, n);
+        let o = curve(MinerRule::Original).damage(s, n).unwrap();
+        let h = curve(MinerRule::Haibach).damage(s, n).unwrap();
+        let e = curve(MinerRule::Elementary).damage(s, n).unwrap();
         prop_assert!(o <= h && h <= e, "{o} {h} {e}");
         // And so does the ISO long-life line (k_2 = 32.6 > 2 k_1 - 1).
-        let l = curve(MinerRule::IsoLongLife).damage(s, n);
+        let l = curve(MinerRule::IsoLongLife).damage(s, n).unwrap();
         prop_assert!(o <= l && l <= h);
     }
 

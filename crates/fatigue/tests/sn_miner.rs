@@ -4,7 +4,7 @@
 use lifedrive_fatigue::contact::PittingStrength;
 use lifedrive_fatigue::sn::normal_quantile;
 use lifedrive_fatigue::{
-    BendingLifeLine, BendingSpec, BendingStrength, CurveOptions, GearPart, MinerRule,
+    BendingLifeLine, BendingSpec, BendingStrength, CurveOptions, GearPart, LoadClass, MinerRule,
     PittingLifeLine, StaticConvention, WoehlerCurve,
 };
 
@@ -23,31 +23,51 @@ fn sun() -> GearPart {
 
 #[test]
 fn basquin_identities() {
-    let c = WoehlerCurve::new(13.22, 5e7, 1400.0).unwrap();
-    // pyLife's default k_2 is infinite: no damage below the knee.
+    // The crate's one default is elementary Miner (pyLife's is original: no damage below
+    // the knee); the identities below are those of the original variant.
+    let d = WoehlerCurve::new(13.22, 5e7, 1400.0).unwrap();
+    assert_eq!(d.miner(), Some(MinerRule::Elementary));
+    assert_eq!(d.k_2(), 13.22);
+    let c = d.with_miner(MinerRule::Original).unwrap();
+    assert_eq!(c.miner(), Some(MinerRule::Original));
     assert_eq!(c.k_2(), f64::INFINITY);
-    assert_eq!(c.cycles(1400.0), 5e7);
-    assert_eq!(c.cycles(1399.0), f64::INFINITY);
-    assert_eq!(c.damage(1000.0, 1e9), 0.0);
-    rel("N(2 S_D)", c.cycles(2800.0), 5e7 * 2f64.powf(-13.22), 1e-14);
+    assert_eq!(c.with_k_2(20.0).unwrap().miner(), None);
+    assert_eq!(c.cycles(1400.0).unwrap(), 5e7);
+    assert_eq!(c.cycles(1399.0).unwrap(), f64::INFINITY);
+    assert_eq!(c.damage(1000.0, 1e9).unwrap(), 0.0);
+    rel(
+        "N(2 S_D)",
+        c.cycles(2800.0).unwrap(),
+        5e7 * 2f64.powf(-13.22),
+        1e-14,
+    );
     rel(
         "damage(n)",
-        c.damage(2000.0, 123.0),
-        123.0 / c.cycles(2000.0),
+        c.damage(2000.0, 123.0).unwrap(),
+        123.0 / c.cycles(2000.0).unwrap(),
         1e-15,
     );
     // The inverse.
     for s in [1400.0, 1700.0, 2600.0] {
-        rel("S(N(S))", c.stress_mpa(c.cycles(s)), s, 1e-12);
+        rel(
+            "S(N(S))",
+            c.stress_mpa(c.cycles(s).unwrap()).unwrap(),
+            s,
+            1e-12,
+        );
     }
-    assert_eq!(c.stress_mpa(1e12), 1400.0);
-    assert_eq!(c.cycles(0.0), f64::INFINITY);
-    assert_eq!(c.damage_per_cycle(0.0), 0.0);
-    let classes = [(1500.0, 10.0), (2000.0, 3.0), (900.0, 1e6)];
+    assert_eq!(c.stress_mpa(1e12).unwrap(), 1400.0);
+    assert_eq!(c.cycles(0.0).unwrap(), f64::INFINITY);
+    assert_eq!(c.damage_per_cycle(0.0).unwrap(), 0.0);
+    let classes = [
+        LoadClass::new(1500.0, 10.0),
+        LoadClass::new(2000.0, 3.0),
+        LoadClass::new(900.0, 1e6),
+    ];
     rel(
         "damage of classes",
-        c.damage_of_classes(classes),
-        10.0 / c.cycles(1500.0) + 3.0 / c.cycles(2000.0),
+        c.damage_of_classes(classes).unwrap(),
+        10.0 / c.cycles(1500.0).unwrap() + 3.0 / c.cycles(2000.0).unwrap(),
         1e-15,
     );
 }
@@ -70,14 +90,14 @@ fn miner_variants_set_k_2() {
     let e = c.with_miner(MinerRule::Elementary).unwrap();
     rel(
         "elementary below",
-        e.cycles(700.0),
+        e.cycles(700.0).unwrap(),
         5e7 * 2f64.powf(13.22),
         1e-14,
     );
     let h = c.with_miner(MinerRule::Haibach).unwrap();
     rel(
         "Haibach below",
-        h.cycles(700.0),
+        h.cycles(700.0).unwrap(),
         5e7 * 2f64.powf(25.44),
         1e-14,
     );
@@ -87,7 +107,10 @@ fn miner_variants_set_k_2() {
         MinerRule::Elementary,
         MinerRule::Haibach,
     ] {
-        assert_eq!(c.with_miner(rule).unwrap().cycles(1800.0), c.cycles(1800.0));
+        assert_eq!(
+            c.with_miner(rule).unwrap().cycles(1800.0).unwrap(),
+            c.cycles(1800.0).unwrap()
+        );
     }
 }
 
@@ -123,7 +146,7 @@ fn flank_pitting_curve_of_the_sun() {
     let iso = c.with_miner(MinerRule::IsoLongLife).unwrap();
     rel(
         "Z_NT at 1e10",
-        iso.stress_mpa(1e10) / iso.sd_mpa(),
+        iso.stress_mpa(1e10).unwrap() / iso.sd_mpa(),
         0.85,
         1e-12,
     );

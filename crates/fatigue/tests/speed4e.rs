@@ -57,7 +57,7 @@ fn st1_sun_design_rules_and_documented_figures() {
     near("sigma_H(60)", s_max, 1991.4, 0.05);
     near("knee torque", p.knee_torque_nm(), 29.46, 5e-3);
     near("static torque", p.static_torque_nm(), 75.41, 5e-3);
-    near("N(60)", c.cycles(s_max), 4.53e5, 5e3);
+    near("N(60)", c.cycles(s_max).unwrap(), 4.53e5, 5e3);
     near(
         "cycles per rev",
         p.load_cycles().per_input_revolution(),
@@ -103,7 +103,7 @@ fn st2_pinion_design_rules_and_documented_figures() {
     near("sigma_H(27)", s_rated, 1410.7, 0.05);
     near("sigma_H(43)", s_max, 1780.2, 0.05);
     near("knee torque", p.knee_torque_nm(), 27.96, 5e-3);
-    near("N(43)", c.cycles(s_max), 2.90e6, 1e4);
+    near("N(43)", c.cycles(s_max).unwrap(), 2.90e6, 1e4);
     assert_eq!(p.load_cycles().per_input_revolution(), 1.0);
     let root = p.bending().unwrap();
     near("Y_F", root.factors().form.y_f, 1.328, 5e-4);

@@ -106,7 +106,7 @@ fn increment_is_cycles_over_cycles_to_failure() {
     let w = 2000.0;
     let n = sun.load_cycles().cycles(w, 1.0);
     let s = sun.contact_stress_mpa(25.0);
-    let exact = n / sun.pitting_curve().cycles(s);
+    let exact = n / sun.pitting_curve().cycles(s).unwrap();
     assert!((step.increment(25.0, w, 1.0) / exact - 1.0).abs() < 1e-8);
     assert_eq!(step.stress_mpa(25.0), s);
     assert!((step.knee_torque_nm() - sun.knee_torque_nm()).abs() < 1e-12);

@@ -322,9 +322,9 @@ fn fig6(study: &Study, out: &Path) -> Result<Written> {
         let sn: Vec<(f64, f64)> = (0..=60)
             .map(|k| {
                 let n = lo * (max_n * 1e3 / lo).powf(f64::from(k) / 60.0);
-                (n, curve.stress_mpa(n))
+                Ok((n, curve.stress_mpa(n)?))
             })
-            .collect();
+            .collect::<Result<_, lifedrive_fatigue::Error>>()?;
         for &(n, stress) in &sn {
             t.push(vec![
                 name.to_owned(),
