@@ -129,6 +129,35 @@ pub enum EmsError {
         /// What is missing and by how much.
         shortfall: Shortfall,
     },
+    /// A model produced a NaN or an infinity from finite inputs: names the part (and its file,
+    /// if it was read from one), the quantity and the input that produced it.
+    #[error(
+        "{}{part}: {quantity} = {value} at step {step} (t = {time_s} s, dt = {dt_s} s), input \
+         torque {torque_nm} N m at {speed_rad_s} rad/s: the model is not finite there (check \
+         the part's parameters, e.g. a face width or a factor loaded with --allow-implausible)",
+        file.as_ref().map(|f| format!("{}: ", f.display())).unwrap_or_default()
+    )]
+    NonFinite {
+        /// The part (`ST1 sun`, `ST2 pinion`) or component (`battery`).
+        part: &'static str,
+        /// The file the part was read from, if any.
+        file: Option<PathBuf>,
+        /// What is not finite: `contact stress`, `root stress`, `pitting damage`,
+        /// `root-bending damage` or `battery energy`.
+        quantity: &'static str,
+        /// The value (NaN or an infinity).
+        value: f64,
+        /// 0-based step of the cycle.
+        step: usize,
+        /// Start time of the step, s.
+        time_s: f64,
+        /// Duration of the step, s.
+        dt_s: f64,
+        /// The part's input torque (the EM1 torque for the battery), N m.
+        torque_nm: f64,
+        /// The part's input speed (EM1's for the battery), rad/s.
+        speed_rad_s: f64,
+    },
     /// The powertrain crate rejected an input (a bad map, cycle or speed).
     #[error(transparent)]
     Powertrain(#[from] lifedrive_powertrain::Error),

@@ -16,6 +16,8 @@
 //! and the upper limit; stages whose limits are narrower than the widest pad the grid with
 //! infeasible entries, so that every stage has the same number of controls.
 
+use std::path::Path;
+
 use lifedrive_fatigue::{FailureMode, GearPart, StepDamage};
 use lifedrive_powertrain::{Infeasible, Speed4e, Speed4eAtSpeed, St2Gear, WheelRequest};
 
@@ -272,9 +274,42 @@ impl StageTables {
     }
 }
 
+/// The first non-finite value of a stage's evaluation: which part (0 sun, 1 pinion, 2
+/// battery), what, its value and the input that produced it.
+#[derive(Debug, Clone, Copy)]
+struct NonFinite {
+    part: usize,
+    quantity: &'static str,
+    value: f64,
+    torque_nm: f64,
+    speed_rad_s: f64,
+}
+
+/// The first of `values` (quantity, value) that is not finite, for part `part` at `(t, w)`.
+#[inline]
+fn first_non_finite(
+    part: usize,
+    t: f64,
+    w: f64,
+    values: [(&'static str, f64); 2],
+) -> Option<NonFinite> {
+    values
+        .into_iter()
+        .find(|(_, v)| !v.is_finite())
+        .map(|(quantity, value)| NonFinite {
+            part,
+            quantity,
+            value,
+            torque_nm: t,
+            speed_rad_s: w,
+        })
+}
+
 /// Fills stages: one per-speed slice of the powertrain, reused from stage to stage.
 pub(crate) struct StageBuilder<'a> {
     model: &'a Speed4e,
+    /// The two parts of eq. (14), sun first: their names and files in errors.
+    parts: [&'a GearPart; 2],
     slice: Speed4eAtSpeed<'a>,
     sun: &'a StepDamage,
     pinion: &'a StepDamage,
@@ -318,6 +353,7 @@ impl<'a> StageBuilder<'a> {
         ];
         Ok(Self {
             model,
+            parts: [sun, pinion],
             slice: model.at_wheel_speed(0.0)?,
             sun: sun.pitting_step(),
             pinion: pinion.pitting_step(),
@@ -340,9 +376,12 @@ impl<'a> StageBuilder<'a> {
     }
 
     /// Fills `out` for a request; returns what is missing if no control is feasible.
+    /// `out.step` and `out.time_s` name the stage in errors.
     ///
     /// # Errors
-    /// [`EmsError::Powertrain`] for a negative or non-finite wheel speed.
+    /// [`EmsError::Powertrain`] for a negative or non-finite wheel speed;
+    /// [`EmsError::NonFinite`] naming the part, the quantity and the input if a stress, a
+    /// damage increment or the battery energy of a control is NaN or infinite.
     pub(crate) fn fill(
         &mut self,
         request: &WheelRequest,
@@ -391,6 +430,7 @@ impl<'a> StageBuilder<'a> {
         let flanks = self.flanks;
         let scale = self.beta_scaling.factor(dt_s);
         let check = self.limits != StaticLimits::Ignore;
+        let mut bad: Option<NonFinite> = None;
         let mut eval = |c: usize, t: f64, gear: St2Gear, entries: &mut [Entry]| match slice
             .operating_point(torque, t, gear)
         {
@@ -402,6 +442,61 @@ impl<'a> StageBuilder<'a> {
                 let bending = |s: Option<&StepDamage>, t: f64, w: f64| {
                     s.map_or(0.0, |s| s.increment(t, w, dt_s))
                 };
+                let (sb, pb) = (bending(sun_root, t1, w1), bending(pinion_root, t2, w2));
+                let energy_j = p.battery_power_w() * dt_s;
+                // A NaN or an infinity here would surface far away, as a NaN stage cost of the
+                // DP; stop at the first one and name its part, quantity and input.
+                if bad.is_none() && !(sd + pd + sb + pb + energy_j).is_finite() {
+                    let stress = |s: &StepDamage, t: f64| s.stress_mpa(t);
+                    let root = |s: Option<&StepDamage>, t: f64| s.map_or(0.0, |s| s.stress_mpa(t));
+                    bad = first_non_finite(
+                        0,
+                        t1,
+                        w1,
+                        [("contact stress", stress(sun, t1)), ("pitting damage", sd)],
+                    )
+                    .or_else(|| {
+                        first_non_finite(
+                            0,
+                            t1,
+                            w1,
+                            [
+                                ("root stress", root(sun_root, t1)),
+                                ("root-bending damage", sb),
+                            ],
+                        )
+                    })
+                    .or_else(|| {
+                        first_non_finite(
+                            1,
+                            t2,
+                            w2,
+                            [
+                                ("contact stress", stress(pinion, t2)),
+                                ("pitting damage", pd),
+                            ],
+                        )
+                    })
+                    .or_else(|| {
+                        first_non_finite(
+                            1,
+                            t2,
+                            w2,
+                            [
+                                ("root stress", root(pinion_root, t2)),
+                                ("root-bending damage", pb),
+                            ],
+                        )
+                    })
+                    .or_else(|| {
+                        first_non_finite(
+                            2,
+                            t1,
+                            w1,
+                            [("battery energy", energy_j), ("battery energy", energy_j)],
+                        )
+                    });
+                }
                 let over_limits = if check {
                     over_bits(sun, sun_root, t1, pinion, pinion_root, t2)
                 } else {
@@ -409,12 +504,12 @@ impl<'a> StageBuilder<'a> {
                 };
                 entries[c] = Entry {
                     em1_torque_nm: t,
-                    energy_j: p.battery_power_w() * dt_s,
+                    energy_j,
                     sun_damage: sd,
                     pinion_damage: pd,
                     em2_torque_nm: t2,
-                    sun_bending: bending(sun_root, t1, w1),
-                    pinion_bending: bending(pinion_root, t2, w2),
+                    sun_bending: sb,
+                    pinion_bending: pb,
                     fatigue_sq: scale * flanks.step_term(sd, t1, pd, t2),
                     over_limits,
                     pareto: false,
@@ -448,6 +543,20 @@ impl<'a> StageBuilder<'a> {
             points += j as u64;
         }
         self.operating_points += points;
+        if let Some(b) = bad {
+            let part = self.parts.get(b.part);
+            return Err(EmsError::NonFinite {
+                part: ["ST1 sun", "ST2 pinion", "battery"][b.part.min(2)],
+                file: part.and_then(|p| p.source_file()).map(Path::to_path_buf),
+                quantity: b.quantity,
+                value: b.value,
+                step: out.step,
+                time_s: out.time_s,
+                dt_s,
+                torque_nm: b.torque_nm,
+                speed_rad_s: b.speed_rad_s,
+            });
+        }
         out.limit_bound = 0;
         out.overload = 0.0;
         if feasible > 0 && check && out.entries.iter().any(|e| e.over_limits != 0) {

@@ -262,3 +262,57 @@ fn missing_part_file_is_named_and_unreachable_calibration_target_clamps() {
     assert_eq!(report.knobs.mass_kg, Brackets::default().mass_kg.1);
     assert!(report.result.energy_kwh_per_100km < 1000.0);
 }
+
+#[test]
+fn a_non_finite_model_value_names_the_part_its_file_the_quantity_and_the_input() {
+    // A face width of 1e-50 mm (what `--allow-implausible` lets through, and what
+    // `with_face_width` does not check) overflows the pinion's damage; the error must name
+    // the pinion, its file, the quantity and the input, not only a stage of the DP.
+    let pinion = ems().pinion().with_face_width(1e-50).unwrap();
+    let bad = ems().with_parts(ems().sun().clone(), pinion).unwrap();
+    let err = bad.stage_tables(&common::short_cycle()).unwrap_err();
+    let EmsError::NonFinite {
+        part,
+        file,
+        quantity,
+        value,
+        step,
+        torque_nm,
+        speed_rad_s,
+        ..
+    } = &err
+    else {
+        panic!("{err:?}")
+    };
+    assert_eq!(*part, "ST2 pinion");
+    assert!(
+        file.as_ref()
+            .is_some_and(|f| f.ends_with("maps/speed4e/st2_pinion.ron")),
+        "{file:?}"
+    );
+    assert!(
+        ["contact stress", "pitting damage"].contains(quantity),
+        "{quantity}"
+    );
+    assert!(!value.is_finite());
+    // The first step that loads the pinion (the launch: a torque at standstill, where the
+    // overflowing damage per cycle times zero cycles is NaN).
+    assert_eq!((*step, *speed_rad_s), (0, 0.0), "{err}");
+    assert!(*torque_nm > 0.0, "{err}");
+    let m = err.to_string();
+    assert!(
+        m.contains("st2_pinion.ron: ST2 pinion: ")
+            && m.contains(&format!("at step {step} "))
+            && m.contains(quantity),
+        "{m}"
+    );
+    // The same for the sun, whose torque is EM1's.
+    let sun = ems().sun().with_face_width(1e-50).unwrap();
+    let bad = ems().with_parts(sun, ems().pinion().clone()).unwrap();
+    let err = bad.stage_tables(&common::short_cycle()).unwrap_err();
+    assert!(
+        matches!(&err, EmsError::NonFinite { part: "ST1 sun", file: Some(f), .. }
+            if f.ends_with("st1_sun.ron")),
+        "{err:?}"
+    );
+}

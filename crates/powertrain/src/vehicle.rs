@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::cycle::DriveCycle;
 use crate::error::{check, name_axes, plausible};
+use crate::grid::Curve1dRaw;
 use crate::plausible as range;
 use crate::{Battery, Curve1d, Error};
 
@@ -136,19 +137,66 @@ pub struct Vehicle {
     pub battery: Battery,
 }
 
-/// The file form of a [`Vehicle`]: the vehicle itself, validated on the way in.
-struct VehicleFile(Vehicle);
+/// The file form of a [`Vehicle`]: its fields, with a rolling-resistance table kept
+/// unvalidated until the whole file is read, so that a bad table value is reported at its own
+/// line and column (`rolling_resistance.y[2]`) rather than where the parser stood.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct VehicleFile {
+    mass_kg: f64,
+    mass_factor: f64,
+    drag_coefficient: f64,
+    frontal_area_m2: f64,
+    air_density_kg_m3: f64,
+    rolling_resistance: RollingResistanceFile,
+    wheel_radius_m: f64,
+    auxiliary_power_w: f64,
+    #[serde(default = "standard_gravity")]
+    gravity_m_s2: f64,
+    battery: Battery,
+}
 
-impl<'de> Deserialize<'de> for VehicleFile {
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        Vehicle::deserialize(d).map(Self)
-    }
+/// The file form of a [`RollingResistance`].
+#[derive(Deserialize)]
+enum RollingResistanceFile {
+    Polynomial {
+        c0: f64,
+        c1_s_per_m: f64,
+        c2_s2_per_m2: f64,
+    },
+    Table(Curve1dRaw),
 }
 
 impl TryFrom<VehicleFile> for Vehicle {
     type Error = Error;
     fn try_from(file: VehicleFile) -> Result<Self, Error> {
-        file.0.validate().map(|()| file.0)
+        let rolling_resistance = match file.rolling_resistance {
+            RollingResistanceFile::Polynomial {
+                c0,
+                c1_s_per_m,
+                c2_s2_per_m2,
+            } => RollingResistance::Polynomial {
+                c0,
+                c1_s_per_m,
+                c2_s2_per_m2,
+            },
+            RollingResistanceFile::Table(raw) => {
+                RollingResistance::Table(raw.validate_as("rolling_resistance")?)
+            }
+        };
+        let vehicle = Self {
+            mass_kg: file.mass_kg,
+            mass_factor: file.mass_factor,
+            drag_coefficient: file.drag_coefficient,
+            frontal_area_m2: file.frontal_area_m2,
+            air_density_kg_m3: file.air_density_kg_m3,
+            rolling_resistance,
+            wheel_radius_m: file.wheel_radius_m,
+            auxiliary_power_w: file.auxiliary_power_w,
+            gravity_m_s2: file.gravity_m_s2,
+            battery: file.battery,
+        };
+        vehicle.validate().map(|()| vehicle)
     }
 }
 

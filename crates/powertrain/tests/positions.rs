@@ -278,3 +278,49 @@ fn a_cycle_reads_from_any_reader() {
         .to_string();
     assert!(m.starts_with("<stdin>: cannot read"), "{m}");
 }
+
+/// The shipped vehicle with its rolling-resistance polynomial replaced by a table (one value a
+/// line), and the 1-based line of `y[2]`.
+fn vehicle_with_table(y2: &str) -> (PathBuf, String, usize) {
+    let (path, text) = shipped("vehicle.ron");
+    let start = line_of(&text, "rolling_resistance: Polynomial(");
+    let lines: Vec<&str> = text.lines().collect();
+    let end = start
+        + lines[start..]
+            .iter()
+            .position(|l| l.trim() == "),")
+            .unwrap()
+        + 1;
+    let table = format!(
+        "    rolling_resistance: Table((\n        x: [0.0, 10.0, 20.0, 40.0, 70.0],\n        y: [\n            \
+         0.0062,\n            0.0063,\n            {y2},\n            0.0069,\n            0.0078,\n        ],\n    )),"
+    );
+    let mut out: Vec<String> = lines[..start - 1].iter().map(|l| (*l).to_owned()).collect();
+    out.push(table);
+    out.extend(lines[end..].iter().map(|l| (*l).to_owned()));
+    (path, out.join("\n"), start + 5)
+}
+
+#[test]
+fn a_bad_value_in_the_rolling_resistance_table_is_at_its_own_line() {
+    // A good table loads.
+    let (path, text, _) = vehicle_with_table("0.0065");
+    Vehicle::from_ron_str(&text, &path).unwrap();
+    for (value, words) in [
+        (
+            "NaN",
+            &["`rolling_resistance.y`[2]", "NaN is not finite"][..],
+        ),
+        ("-0.1", &["`rolling_resistance.y[2]`", "-0.1"][..]),
+        ("0.9", &["`rolling_resistance.y[2]`", "is implausible"][..]),
+    ] {
+        let (path, text, line) = vehicle_with_table(value);
+        let e = Vehicle::from_ron_str(&text, &path).unwrap_err();
+        let m = e.to_string();
+        let prefix = format!("{}:{line}:13: ", path.display());
+        assert!(m.starts_with(&prefix), "{value}: {m}\nexpected {prefix}");
+        for w in words {
+            assert!(m.contains(w), "`{w}` not in: {m}");
+        }
+    }
+}

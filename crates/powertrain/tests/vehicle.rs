@@ -132,9 +132,13 @@ fn every_kind_of_bad_vehicle_names_file_and_field() {
     );
     let e = check_bad(
         "bad_table_axis.ron",
-        &["`x`[2]: axis must be strictly increasing, but 20 follows 40"],
+        &[
+            // At the bad node itself, with the field's whole path.
+            "bad_table_axis.ron:16:",
+            "`rolling_resistance.x`[2]: axis must be strictly increasing, but 20 follows 40",
+        ],
     );
-    assert!(matches!(e, Error::Ron { .. }));
+    assert!(matches!(e, Error::InFileAt { line: 16, .. }), "{e:?}");
     let e = Vehicle::from_ron_file(fixture("missing.ron")).unwrap_err();
     assert!(matches!(e, Error::Io { .. }));
 }
