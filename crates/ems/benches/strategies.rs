@@ -1,5 +1,6 @@
 //! Benchmarks of the strategies on WLTC class 3b (release, one core): stage tables, DP with
-//! and without them, the 20-beta sweep on shared tables, and MPC by prediction horizon.
+//! and without them, the 20-beta sweep on shared tables, tables and sweep on 1 and 2 threads,
+//! and MPC by prediction horizon.
 
 use std::hint::black_box;
 
@@ -42,6 +43,31 @@ fn bench(c: &mut Criterion) {
             )
         })
     });
+    g.finish();
+
+    // What the threads buy where the work is independent (docs/benchmarks.md, "Threads"):
+    // the stages of the tables and the weights of a sweep, on 1 and 2 threads.
+    let mut g = c.benchmark_group("wltc_threads");
+    g.sample_size(20);
+    for threads in [1, 2] {
+        let e = ems
+            .with_settings(EmsSettings {
+                threads: Some(threads),
+                ..EmsSettings::default()
+            })
+            .unwrap();
+        g.bench_with_input(BenchmarkId::new("tables", threads), &e, |b, e| {
+            b.iter(|| black_box(e.stage_tables(black_box(&cycle)).unwrap()))
+        });
+        g.bench_with_input(BenchmarkId::new("beta_sweep_20", threads), &e, |b, e| {
+            b.iter(|| {
+                black_box(
+                    e.dp_sweep(&tables, black_box(&paper_betas()), &Weights::default())
+                        .unwrap(),
+                )
+            })
+        });
+    }
     g.finish();
 
     let mut g = c.benchmark_group("mpc_wltc");

@@ -9,6 +9,7 @@ use lifedrive_load::LoadOptions;
 use lifedrive_powertrain::{DriveCycle, Speed4e, WheelRequest};
 
 use crate::model::{Accumulated, Stepwise, control_axis, dp_settings, gear_axis, stepwise_problem};
+use crate::parallel::chunked;
 use crate::result::{EmsResult, FlankDamages, ModeResult, PartResult, StepRecord, StrategyKind};
 use crate::settings::{AccumulatedSettings, EmsSettings, FlankAccounting, MpcOptions, Weights};
 use crate::tables::{ControlLayout, Stage, StageBuilder, StageTables, available_torque_nm};
@@ -43,6 +44,14 @@ pub struct Ems {
     pinion: GearPart,
     settings: EmsSettings,
 }
+
+/// Fewer stages than this per thread are built on one thread: a WLTC stage takes about 5 us,
+/// starting a thread about 20-50 us.
+const MIN_STAGES_PER_THREAD: usize = 200;
+
+/// Fewer weights than this per thread are solved on one thread (one WLTC solve takes about
+/// 10 ms, far more than starting a thread).
+const MIN_BETAS_PER_THREAD: usize = 1;
 
 /// The initial state of every run: ST2 in neutral (EM2 decoupled at the start of a cycle).
 const INITIAL_GEAR: f64 = 0.0;
@@ -173,17 +182,57 @@ impl Ems {
 
     /// The stage tables of a cycle: the road load of every step (eqs. 1-2), then for every
     /// control its operating point (eqs. 3-4, 10), battery energy and both damage increments,
-    /// with one per-speed slice of the maps per stage.
+    /// with one per-speed slice of the maps per stage. Cycles of a few hundred steps and more
+    /// are built in contiguous chunks on the settings' threads ([`EmsSettings::threads`]); the
+    /// tables do not depend on the thread count.
     ///
     /// # Errors
     /// [`EmsError::Unfollowable`] naming the first step no control can follow and what is
-    /// missing; [`EmsError::Powertrain`] from the road load.
+    /// missing; [`EmsError::NonFinite`] naming the part, quantity and input of a NaN or an
+    /// infinity in the model; [`EmsError::Powertrain`] from the road load.
     pub fn stage_tables(&self, cycle: &DriveCycle) -> Result<StageTables, EmsError> {
         let started = Instant::now();
         let load = self.powertrain.vehicle().road_load(cycle)?;
+        let requests = load.requests();
+        // Stages are independent: contiguous chunks on the settings' threads, each with its own
+        // builder (per-speed slice), give the same tables in the same order.
+        let chunks = chunked(
+            requests.len(),
+            self.settings.resolved_threads(),
+            MIN_STAGES_PER_THREAD,
+            |range| self.fill_stages(cycle, requests, range),
+        );
+        let mut stages = Vec::with_capacity(requests.len());
+        let mut operating_points = 0;
+        // The first error in step order: each chunk stops at its own first one.
+        for chunk in chunks {
+            let (part, points) = chunk?;
+            stages.extend(part);
+            operating_points += points;
+        }
+        Ok(StageTables {
+            cycle_name: cycle.name().to_owned(),
+            distance_m: cycle.distance_m(),
+            step_s: cycle.step_s(),
+            layout: self.layout()?,
+            stages,
+            build_s: started.elapsed().as_secs_f64(),
+            operating_points,
+        })
+    }
+
+    /// The stages of steps `range` of `cycle` (wheel requests `requests`), and the operating
+    /// points evaluated for them.
+    fn fill_stages(
+        &self,
+        cycle: &DriveCycle,
+        requests: &[WheelRequest],
+        range: std::ops::Range<usize>,
+    ) -> Result<(Vec<Stage>, u64), EmsError> {
         let mut builder = self.builder()?;
-        let mut stages = Vec::with_capacity(load.requests().len());
-        for ((k, request), step) in load.requests().iter().enumerate().zip(cycle.steps()) {
+        let mut stages = Vec::with_capacity(range.len());
+        let steps = cycle.steps().skip(range.start);
+        for ((k, request), step) in range.clone().zip(&requests[range]).zip(steps) {
             let mut stage = Stage {
                 step: k,
                 time_s: cycle.time_s().get(k).copied().unwrap_or(0.0),
@@ -201,15 +250,7 @@ impl Ems {
             }
             stages.push(stage);
         }
-        Ok(StageTables {
-            cycle_name: cycle.name().to_owned(),
-            distance_m: cycle.distance_m(),
-            step_s: cycle.step_s(),
-            layout: builder.layout(),
-            stages,
-            build_s: started.elapsed().as_secs_f64(),
-            operating_points: builder.operating_points,
-        })
+        Ok((stages, builder.operating_points))
     }
 
     /// Runs a strategy.
@@ -241,8 +282,10 @@ impl Ems {
         sweep.solve(self, weights)
     }
 
-    /// DP for every `beta` in `betas` (with the shift cost of `weights`) on the same tables and
-    /// one reused solver workspace.
+    /// DP for every `beta` in `betas` (with the shift cost of `weights`) on the same tables,
+    /// the weights spread over the settings' threads ([`EmsSettings::threads`]) in contiguous
+    /// chunks, one reused solver workspace per chunk; the results, in the order of `betas`, do
+    /// not depend on the thread count.
     ///
     /// # Errors
     /// As [`Ems::dp`].
@@ -252,25 +295,48 @@ impl Ems {
         betas: &[f64],
         weights: &Weights,
     ) -> Result<Vec<EmsResult>, EmsError> {
-        let mut sweep = DpSweep::with_threads(tables, self.settings.threads)?;
-        let mut solved = Vec::with_capacity(betas.len());
-        for &beta in betas {
-            let w = Weights { beta, ..*weights };
-            let started = Instant::now();
-            let (controls, evaluations) = sweep.controls(&w)?;
-            solved.push((controls, w, started.elapsed().as_secs_f64(), evaluations));
+        // The weights are independent problems on the same tables: contiguous chunks of them
+        // on the settings' threads, each chunk solved on its own serial workspace (a stepwise
+        // DP stage is too small for the engine's parallel path) and evaluated, results in
+        // input order.
+        let chunks = chunked(
+            betas.len(),
+            self.settings.resolved_threads(),
+            MIN_BETAS_PER_THREAD,
+            |range| -> Result<Vec<EmsResult>, EmsError> {
+                let serial = if range.len() == betas.len() {
+                    self.settings.threads
+                } else {
+                    Some(1)
+                };
+                let mut sweep = DpSweep::with_threads(tables, serial)?;
+                let solved = betas[range]
+                    .iter()
+                    .map(|&beta| {
+                        let w = Weights { beta, ..*weights };
+                        let started = Instant::now();
+                        let (controls, evaluations) = sweep.controls(&w)?;
+                        Ok((controls, w, started.elapsed().as_secs_f64(), evaluations))
+                    })
+                    .collect::<Result<Vec<_>, EmsError>>()?;
+                let runs: Vec<Run<'_>> = solved
+                    .iter()
+                    .map(|(controls, w, runtime_s, evaluations)| Run {
+                        controls,
+                        weights: *w,
+                        strategy: StrategyKind::Dp,
+                        runtime_s: *runtime_s,
+                        evaluations: *evaluations,
+                    })
+                    .collect();
+                self.evaluate_runs(tables, &runs)
+            },
+        );
+        let mut results = Vec::with_capacity(betas.len());
+        for chunk in chunks {
+            results.extend(chunk?);
         }
-        let runs: Vec<Run<'_>> = solved
-            .iter()
-            .map(|(controls, w, runtime_s, evaluations)| Run {
-                controls,
-                weights: *w,
-                strategy: StrategyKind::Dp,
-                runtime_s: *runtime_s,
-                evaluations: *evaluations,
-            })
-            .collect();
-        self.evaluate_runs(tables, &runs)
+        Ok(results)
     }
 
     /// DP over the whole cycle with the accumulated damage difference as a continuous state and

@@ -18,6 +18,7 @@ mod ems;
 mod error;
 mod model;
 mod mpc;
+mod parallel;
 mod result;
 mod sensitivity;
 mod settings;

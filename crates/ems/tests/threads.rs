@@ -74,6 +74,56 @@ fn one_two_and_four_threads_give_the_same_bits() {
     }
 }
 
+/// The stage tables of 600 s of WLTC (three chunks of 200 stages on 4 threads, two on 2) are
+/// the same bits on any thread count, and so is a sweep with more weights than threads.
+#[test]
+fn stage_tables_and_sweeps_split_over_threads_give_the_same_bits() {
+    let cycle = common::wltc_head(600);
+    let betas: Vec<f64> = (0..7).map(|p| paper_beta(p * 3).unwrap()).collect();
+    let on = |threads: usize| {
+        ems()
+            .with_settings(EmsSettings {
+                threads: Some(threads),
+                ..EmsSettings::default()
+            })
+            .unwrap()
+    };
+    let at = |threads: usize| {
+        let e = on(threads);
+        let tables = e.stage_tables(&cycle).unwrap();
+        let sweep: Vec<EmsResult> = e
+            .dp_sweep(&tables, &betas, &Weights::default())
+            .unwrap()
+            .iter()
+            .map(computed)
+            .collect();
+        (tables, sweep)
+    };
+    let (t1, s1) = at(1);
+    assert_eq!(t1.len(), 600);
+    for threads in [2, 4] {
+        let (t, s) = at(threads);
+        assert_eq!(t.operating_points(), t1.operating_points());
+        assert_eq!(t.stages(), t1.stages(), "tables on {threads} threads");
+        assert_eq!(s, s1, "sweep on {threads} threads");
+    }
+    // An error is the first step's, whatever the split: two steps no motor can follow, in
+    // different chunks on 2 and 4 threads.
+    let mut v = cycle.speed_m_s().to_vec();
+    for k in [250, 450] {
+        v[k + 1] = v[k] + 9.0;
+    }
+    let bad = lifedrive_powertrain::DriveCycle::from_samples("bad", 1.0, v, cycle.grade().to_vec())
+        .unwrap();
+    for threads in [1, 2, 4] {
+        let err = on(threads).stage_tables(&bad).unwrap_err();
+        assert!(
+            matches!(err, lifedrive_ems::EmsError::Unfollowable { step: 250, .. }),
+            "{threads} threads: {err:?}"
+        );
+    }
+}
+
 #[test]
 fn zero_threads_is_refused_naming_the_field() {
     let bad = EmsSettings {

@@ -210,7 +210,12 @@ impl LoadClass {
 }
 
 fn check_stress(index: Option<usize>, stress_mpa: f64) -> Result<f64, Error> {
-    finite_non_negative(index, "stress_mpa", stress_mpa, "a finite stress amplitude >= 0")
+    finite_non_negative(
+        index,
+        "stress_mpa",
+        stress_mpa,
+        "a finite stress amplitude >= 0",
+    )
 }
 
 fn check_cycles(index: Option<usize>, cycles: f64) -> Result<f64, Error> {

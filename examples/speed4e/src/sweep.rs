@@ -2,7 +2,7 @@
 //! range of prediction horizons).
 
 use anyhow::{Result, bail};
-use lifedrive_ems::{DpSweep, MpcOptions, PAPER_BETA_COUNT, Weights, paper_beta};
+use lifedrive_ems::{MpcOptions, PAPER_BETA_COUNT, Weights, paper_beta};
 use serde::Serialize;
 
 use crate::study::{
@@ -58,22 +58,29 @@ pub(crate) struct Swept<T> {
     pub(crate) run: T,
 }
 
-/// DP at every weight of eq. (20) on one set of tables and one solver workspace.
+/// DP at every weight of eq. (20) on one set of tables, spread over the threads.
 pub(crate) fn beta_sweep(
     loaded: &crate::study::Loaded,
     quiet: bool,
 ) -> Result<Vec<(lifedrive_ems::EmsResult, Swept<Summary>)>> {
     let bar = progress(PAPER_BETA_COUNT, quiet, "DP beta sweep");
-    let mut sweep = DpSweep::with_threads(&loaded.tables, loaded.ems.settings().threads)?;
-    let mut out = Vec::with_capacity(PAPER_BETA_COUNT);
-    for p in 0..PAPER_BETA_COUNT {
-        let r = sweep.solve(&loaded.ems, &Weights::beta(paper_beta(p)?))?;
-        let s = Summary::of(&r);
-        out.push((r, Swept { p: Some(p), run: s }));
-        bar.inc(1);
-    }
+    let betas = (0..PAPER_BETA_COUNT)
+        .map(paper_beta)
+        .collect::<Result<Vec<f64>, _>>()?;
+    // The weights are spread over `--threads` (`Ems::dp_sweep`), so the bar moves once.
+    let results = loaded
+        .ems
+        .dp_sweep(&loaded.tables, &betas, &Weights::default())?;
+    bar.inc(PAPER_BETA_COUNT as u64);
     bar.finish_and_clear();
-    Ok(out)
+    Ok(results
+        .into_iter()
+        .enumerate()
+        .map(|(p, r)| {
+            let s = Summary::of(&r);
+            (r, Swept { p: Some(p), run: s })
+        })
+        .collect())
 }
 
 pub(crate) fn run_beta(args: &BetaSweepArgs) -> Result<()> {
