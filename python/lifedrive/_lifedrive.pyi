@@ -83,13 +83,15 @@ class WoehlerCurve:
     def static_limit_mpa(self) -> float:
         """Static limit, N/mm^2."""
     def cycles(self, stress_mpa: _FloatOrArray) -> Any:
-        """Cycles to failure at a stress (float or array, same shape out)."""
+        """Cycles to failure at a stress (float or array, same shape out); a NaN, infinite or
+        negative stress raises ``InputError`` naming its index."""
     def stress_mpa(self, n_cycles: _FloatOrArray) -> Any:
-        """Stress at a number of cycles (float or array)."""
+        """Stress at a number of cycles (float or array); bad counts raise as ``cycles``."""
     def damage_per_cycle(self, stress_mpa: _FloatOrArray) -> Any:
-        """``1 / N(S)`` (float or array)."""
+        """``1 / N(S)`` (float or array); bad stresses raise as ``cycles``."""
     def damage(self, stress_mpa: ArrayLike, cycles: ArrayLike) -> float:
-        """Miner damage ``sum n_i / N(S_i)`` of a collective."""
+        """Miner damage ``sum n_i / N(S_i)`` of a collective; a NaN, infinite or negative
+        stress or cycle count raises ``InputError`` naming the class (``class 1: ...``)."""
     def life(self, stress_mpa: ArrayLike, cycles: ArrayLike, history_length: float) -> float:
         """Fatigue life ``history_length / D`` of a collective."""
     def is_overload(self, stress_mpa: float) -> bool:
