@@ -11,6 +11,7 @@ use crate::EmsError;
 use crate::ems::{Ems, INITIAL_GEAR};
 use crate::evaluate::ControlSequence;
 use crate::model::{Stepwise, stepwise_problem};
+use crate::parallel::chunked;
 use crate::result::{EmsResult, StrategyKind};
 use crate::settings::{EmsSettings, Weights};
 use crate::tables::StageTables;
@@ -37,27 +38,54 @@ impl Ems {
         betas: &[f64],
         weights: &Weights,
     ) -> Result<Vec<EmsResult>, EmsError> {
-        let mut sweep = DpSweep::with_threads(tables, self.settings.threads)?;
-        let mut solved = Vec::with_capacity(betas.len());
-        for &beta in betas {
-            let w = Weights { beta, ..*weights };
-            let started = Instant::now();
-            let (controls, evaluations) = sweep.controls(&w)?;
-            solved.push((controls, w, started.elapsed().as_secs_f64(), evaluations));
+        // The weights are independent problems on the same tables: contiguous chunks of them
+        // on the settings' threads, each chunk solved on its own serial workspace (a stepwise
+        // DP stage is too small for the engine's parallel path) and evaluated, results in
+        // input order.
+        let chunks = chunked(
+            betas.len(),
+            self.settings.resolved_threads(),
+            MIN_BETAS_PER_THREAD,
+            |range| -> Result<Vec<EmsResult>, EmsError> {
+                let serial = if range.len() == betas.len() {
+                    self.settings.threads
+                } else {
+                    Some(1)
+                };
+                let mut sweep = DpSweep::with_threads(tables, serial)?;
+                let solved = betas[range]
+                    .iter()
+                    .map(|&beta| {
+                        let w = Weights { beta, ..*weights };
+                        let started = Instant::now();
+                        let (controls, evaluations) = sweep.controls(&w)?;
+                        Ok((controls, w, started.elapsed().as_secs_f64(), evaluations))
+                    })
+                    .collect::<Result<Vec<_>, EmsError>>()?;
+                let runs: Vec<ControlSequence<'_>> = solved
+                    .iter()
+                    .map(|(controls, w, runtime_s, evaluations)| ControlSequence {
+                        controls,
+                        weights: *w,
+                        strategy: StrategyKind::Dp,
+                        runtime_s: *runtime_s,
+                        evaluations: *evaluations,
+                    })
+                    .collect();
+                self.evaluate_runs(tables, &runs)
+            },
+        );
+        let mut results = Vec::with_capacity(betas.len());
+        for chunk in chunks {
+            results.extend(chunk?);
         }
-        let runs: Vec<ControlSequence<'_>> = solved
-            .iter()
-            .map(|(controls, w, runtime_s, evaluations)| ControlSequence {
-                controls,
-                weights: *w,
-                strategy: StrategyKind::Dp,
-                runtime_s: *runtime_s,
-                evaluations: *evaluations,
-            })
-            .collect();
-        self.evaluate_runs(tables, &runs)
+        Ok(results)
     }
 }
+
+/// Fewer weights than this per thread are solved on one thread (one WLTC solve takes about
+/// 10 ms, far more than starting a thread).
+const MIN_BETAS_PER_THREAD: usize = 1;
 
 /// A reusable DP workspace over one set of stage tables (a beta sweep allocates it once).
 pub struct DpSweep<'t> {

@@ -10,7 +10,10 @@ use lifedrive_fatigue::GearPart;
 use lifedrive_load::LoadOptions;
 use lifedrive_powertrain::{DriveCycle, Speed4e};
 
+use lifedrive_powertrain::WheelRequest;
+
 use crate::EmsError;
+use crate::parallel::chunked;
 use crate::settings::EmsSettings;
 use crate::tables::{ControlLayout, Stage, StageBuilder, StageTables};
 
@@ -27,6 +30,10 @@ pub struct Ems {
     pub(crate) pinion: GearPart,
     pub(crate) settings: EmsSettings,
 }
+
+/// Fewer stages than this per thread are built on one thread: a WLTC stage takes about 5 us,
+/// starting a thread about 20-50 us.
+const MIN_STAGES_PER_THREAD: usize = 200;
 
 /// The initial state of every run: ST2 in neutral (EM2 decoupled at the start of a cycle).
 pub(crate) const INITIAL_GEAR: f64 = 0.0;
@@ -157,17 +164,57 @@ impl Ems {
 
     /// The stage tables of a cycle: the road load of every step (eqs. 1-2), then for every
     /// control its operating point (eqs. 3-4, 10), battery energy and both damage increments,
-    /// with one per-speed slice of the maps per stage.
+    /// with one per-speed slice of the maps per stage. Cycles of a few hundred steps and more
+    /// are built in contiguous chunks on the settings' threads ([`EmsSettings::threads`]); the
+    /// tables do not depend on the thread count.
     ///
     /// # Errors
     /// [`EmsError::Unfollowable`] naming the first step no control can follow and what is
-    /// missing; [`EmsError::Powertrain`] from the road load.
+    /// missing; [`EmsError::NonFinite`] naming the part, quantity and input of a NaN or an
+    /// infinity in the model; [`EmsError::Powertrain`] from the road load.
     pub fn stage_tables(&self, cycle: &DriveCycle) -> Result<StageTables, EmsError> {
         let started = Instant::now();
         let load = self.powertrain.vehicle().road_load(cycle)?;
+        let requests = load.requests();
+        // Stages are independent: contiguous chunks on the settings' threads, each with its own
+        // builder (per-speed slice), give the same tables in the same order.
+        let chunks = chunked(
+            requests.len(),
+            self.settings.resolved_threads(),
+            MIN_STAGES_PER_THREAD,
+            |range| self.fill_stages(cycle, requests, range),
+        );
+        let mut stages = Vec::with_capacity(requests.len());
+        let mut operating_points = 0;
+        // The first error in step order: each chunk stops at its own first one.
+        for chunk in chunks {
+            let (part, points) = chunk?;
+            stages.extend(part);
+            operating_points += points;
+        }
+        Ok(StageTables {
+            cycle_name: cycle.name().to_owned(),
+            distance_m: cycle.distance_m(),
+            step_s: cycle.step_s(),
+            layout: self.layout()?,
+            stages,
+            build_s: started.elapsed().as_secs_f64(),
+            operating_points,
+        })
+    }
+
+    /// The stages of steps `range` of `cycle` (wheel requests `requests`), and the operating
+    /// points evaluated for them.
+    fn fill_stages(
+        &self,
+        cycle: &DriveCycle,
+        requests: &[WheelRequest],
+        range: std::ops::Range<usize>,
+    ) -> Result<(Vec<Stage>, u64), EmsError> {
         let mut builder = self.builder()?;
-        let mut stages = Vec::with_capacity(load.requests().len());
-        for ((k, request), step) in load.requests().iter().enumerate().zip(cycle.steps()) {
+        let mut stages = Vec::with_capacity(range.len());
+        let steps = cycle.steps().skip(range.start);
+        for ((k, request), step) in range.clone().zip(&requests[range]).zip(steps) {
             let mut stage = Stage {
                 step: k,
                 time_s: cycle.time_s().get(k).copied().unwrap_or(0.0),
@@ -185,14 +232,6 @@ impl Ems {
             }
             stages.push(stage);
         }
-        Ok(StageTables {
-            cycle_name: cycle.name().to_owned(),
-            distance_m: cycle.distance_m(),
-            step_s: cycle.step_s(),
-            layout: builder.layout(),
-            stages,
-            build_s: started.elapsed().as_secs_f64(),
-            operating_points: builder.operating_points,
-        })
+        Ok((stages, builder.operating_points))
     }
 }

@@ -24,6 +24,7 @@ mod greedy;
 mod mix;
 mod model;
 mod mpc;
+mod parallel;
 mod predicted;
 mod result;
 mod sensitivity;

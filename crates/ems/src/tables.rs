@@ -16,12 +16,13 @@
 //! and the upper limit; stages whose limits are narrower than the widest pad the grid with
 //! infeasible entries, so that every stage has the same number of controls.
 
-use lifedrive_fatigue::{FailureMode, GearPart, StepDamage};
-use lifedrive_powertrain::{Infeasible, Speed4e, Speed4eAtSpeed, St2Gear, WheelRequest};
-
+use std::path::Path;
 use std::time::Instant;
 
-use lifedrive_powertrain::DriveCycle;
+use lifedrive_fatigue::{FailureMode, GearPart, StepDamage};
+use lifedrive_powertrain::{
+    DriveCycle, Infeasible, Speed4e, Speed4eAtSpeed, St2Gear, WheelRequest,
+};
 
 use crate::settings::{BetaScaling, EmsSettings, FlankAccounting, StaticLimits};
 use crate::{Ems, EmsError, Shortfall};
@@ -363,7 +364,7 @@ impl Ems {
         let mut builder = self.builder()?;
         let mut tables = points.tables.clone();
         for stage in &mut tables.stages {
-            if let Some(shortfall) = builder.assess(stage) {
+            if let Some(shortfall) = builder.assess(stage)? {
                 return Err(EmsError::Unfollowable {
                     step: stage.step,
                     time_s: stage.time_s,
@@ -378,9 +379,78 @@ impl Ems {
     }
 }
 
+/// The first non-finite value of a stage's evaluation: which part (0 sun, 1 pinion, 2
+/// battery), what, its value and the input that produced it.
+#[derive(Debug, Clone, Copy)]
+struct NonFinite {
+    part: usize,
+    quantity: &'static str,
+    value: f64,
+    torque_nm: f64,
+    speed_rad_s: f64,
+}
+
+/// The first of `values` (quantity, value) that is not finite, for part `part` at `(t, w)`.
+#[inline]
+fn first_non_finite(
+    part: usize,
+    t: f64,
+    w: f64,
+    values: [(&'static str, f64); 2],
+) -> Option<NonFinite> {
+    values
+        .into_iter()
+        .find(|(_, v)| !v.is_finite())
+        .map(|(quantity, value)| NonFinite {
+            part,
+            quantity,
+            value,
+            torque_nm: t,
+            speed_rad_s: w,
+        })
+}
+
+/// The first non-finite stress or damage of the two parts (sun first; pitting, then root
+/// bending) at their inputs `at` (torque, speed).
+#[cold]
+fn non_finite_damage(
+    flank: [&StepDamage; 2],
+    root: [Option<&StepDamage>; 2],
+    at: [(f64, f64); 2],
+    pitting: [f64; 2],
+    bending: [f64; 2],
+) -> Option<NonFinite> {
+    (0..2).find_map(|part| {
+        let (t, w) = at[part];
+        let root_stress = root[part].map_or(0.0, |s| s.stress_mpa(t));
+        first_non_finite(
+            part,
+            t,
+            w,
+            [
+                ("contact stress", flank[part].stress_mpa(t)),
+                ("pitting damage", pitting[part]),
+            ],
+        )
+        .or_else(|| {
+            first_non_finite(
+                part,
+                t,
+                w,
+                [
+                    ("root stress", root_stress),
+                    ("root-bending damage", bending[part]),
+                ],
+            )
+        })
+    })
+}
+
 /// Fills stages: one per-speed slice of the powertrain, reused from stage to stage.
 pub(crate) struct StageBuilder<'a> {
     model: &'a Speed4e,
+    /// The two parts of eq. (14), sun first: their names and files in errors.
+    parts: [&'a GearPart; 2],
     slice: Speed4eAtSpeed<'a>,
     sun: &'a StepDamage,
     pinion: &'a StepDamage,
@@ -424,6 +494,7 @@ impl<'a> StageBuilder<'a> {
         ];
         Ok(Self {
             model,
+            parts: [sun, pinion],
             slice: model.at_wheel_speed(0.0)?,
             sun: sun.pitting_step(),
             pinion: pinion.pitting_step(),
@@ -446,9 +517,12 @@ impl<'a> StageBuilder<'a> {
     }
 
     /// Fills `out` for a request; returns what is missing if no control is feasible.
+    /// `out.step` and `out.time_s` name the stage in errors.
     ///
     /// # Errors
-    /// [`EmsError::Powertrain`] for a negative or non-finite wheel speed.
+    /// [`EmsError::Powertrain`] for a negative or non-finite wheel speed;
+    /// [`EmsError::NonFinite`] naming the part, the quantity and the input if a stress, a
+    /// damage increment or the battery energy of a control is NaN or infinite.
     pub(crate) fn fill(
         &mut self,
         request: &WheelRequest,
@@ -495,6 +569,7 @@ impl<'a> StageBuilder<'a> {
         let slice = &self.slice;
         let speeds = &mut out.machine_speeds_rad_s;
         *speeds = [0.0; 3];
+        let mut bad: Option<NonFinite> = None;
         let mut eval = |c: usize, t: f64, gear: St2Gear, entries: &mut [Entry]| match slice
             .operating_point(torque, t, gear)
         {
@@ -503,9 +578,21 @@ impl<'a> StageBuilder<'a> {
                 if gear != St2Gear::Neutral {
                     speeds[usize::from(gear.index())] = p.em2.speed_rad_s;
                 }
+                let energy_j = p.battery_power_w() * dt_s;
+                // A NaN or an infinity would surface far away, as a NaN stage cost of the DP
+                // (or, here, as a control silently infeasible): name it.
+                if bad.is_none() && !energy_j.is_finite() {
+                    bad = Some(NonFinite {
+                        part: 2,
+                        quantity: "battery energy",
+                        value: energy_j,
+                        torque_nm: p.em1.torque_nm,
+                        speed_rad_s: p.em1.speed_rad_s,
+                    });
+                }
                 entries[c] = Entry {
                     em1_torque_nm: p.em1.torque_nm,
-                    energy_j: p.battery_power_w() * dt_s,
+                    energy_j,
                     em2_torque_nm: p.em2.torque_nm,
                     ..Entry::INFEASIBLE
                 };
@@ -538,8 +625,11 @@ impl<'a> StageBuilder<'a> {
             points += j as u64;
         }
         self.operating_points += points;
+        if let Some(b) = bad {
+            return Err(self.non_finite(out, b));
+        }
         if feasible > 0 {
-            return Ok(self.assess(out));
+            return self.assess(out);
         }
         if battery_min_w < f64::INFINITY {
             let available_w = self.model.battery().max_discharge_power_w;
@@ -557,9 +647,13 @@ impl<'a> StageBuilder<'a> {
     /// increments and fatigue term of every feasible control, the static limits and the Pareto
     /// marks. It depends on the gear parts and the fatigue conventions only, so a stage filled
     /// for other parts is re-assessed for these without evaluating a map again
-    /// ([`StageTables::reassessed`]). Returns the static-limit shortfall of a stage left with no
+    /// ([`Ems::assess`]). Returns the static-limit shortfall of a stage left with no
     /// admissible control.
-    pub(crate) fn assess(&mut self, out: &mut Stage) -> Option<Shortfall> {
+    ///
+    /// # Errors
+    /// [`EmsError::NonFinite`] naming the part, quantity and input of the first NaN or
+    /// infinity.
+    pub(crate) fn assess(&mut self, out: &mut Stage) -> Result<Option<Shortfall>, EmsError> {
         let n = self.layout.grid_len();
         let dt_s = out.dt_s;
         let (sun, pinion) = (self.sun, self.pinion);
@@ -570,6 +664,7 @@ impl<'a> StageBuilder<'a> {
         let w1 = out.machine_speeds_rad_s[0];
         let bending =
             |s: Option<&StepDamage>, t: f64, w: f64| s.map_or(0.0, |s| s.increment(t, w, dt_s));
+        let mut bad: Option<NonFinite> = None;
         for (c, e) in out.entries.iter_mut().enumerate() {
             if !e.is_feasible() {
                 continue;
@@ -582,10 +677,20 @@ impl<'a> StageBuilder<'a> {
             let (t1, t2) = (e.em1_torque_nm, e.em2_torque_nm);
             let sd = sun.increment(t1, w1, dt_s);
             let pd = pinion.increment(t2, w2, dt_s);
+            let (sb, pb) = (bending(sun_root, t1, w1), bending(pinion_root, t2, w2));
+            if bad.is_none() && !(sd + pd + sb + pb).is_finite() {
+                bad = non_finite_damage(
+                    [sun, pinion],
+                    [sun_root, pinion_root],
+                    [(t1, w1), (t2, w2)],
+                    [sd, pd],
+                    [sb, pb],
+                );
+            }
             e.sun_damage = sd;
             e.pinion_damage = pd;
-            e.sun_bending = bending(sun_root, t1, w1);
-            e.pinion_bending = bending(pinion_root, t2, w2);
+            e.sun_bending = sb;
+            e.pinion_bending = pb;
             e.fatigue_sq = scale * flanks.step_term(sd, t1, pd, t2);
             e.over_limits = if check {
                 over_bits(sun, sun_root, t1, pinion, pinion_root, t2)
@@ -593,6 +698,9 @@ impl<'a> StageBuilder<'a> {
                 0
             };
             e.pareto = false;
+        }
+        if let Some(b) = bad {
+            return Err(self.non_finite(out, b));
         }
         out.limit_bound = 0;
         out.overload = 0.0;
@@ -607,11 +715,27 @@ impl<'a> StageBuilder<'a> {
                 e.pareto = false;
             }
             if let Some(shortfall) = self.apply_limits(out) {
-                return Some(shortfall);
+                return Ok(Some(shortfall));
             }
         }
         mark_pareto(&mut out.entries, n, &mut self.scratch);
-        None
+        Ok(None)
+    }
+
+    /// The error of a non-finite value `b` met in stage `out`.
+    fn non_finite(&self, out: &Stage, b: NonFinite) -> EmsError {
+        let part = self.parts.get(b.part);
+        EmsError::NonFinite {
+            part: ["ST1 sun", "ST2 pinion", "battery"][b.part.min(2)],
+            file: part.and_then(|p| p.source_file()).map(Path::to_path_buf),
+            quantity: b.quantity,
+            value: b.value,
+            step: out.step,
+            time_s: out.time_s,
+            dt_s: out.dt_s,
+            torque_nm: b.torque_nm,
+            speed_rad_s: b.speed_rad_s,
+        }
     }
 
     /// Makes the controls past a static limit infeasible. If
