@@ -112,7 +112,8 @@ impl<'e> Speed4eController<'e> {
     ///
     /// # Errors
     /// [`EmsError::Setting`] / [`EmsError::Mpc`] for bad weights, options or step duration,
-    /// [`EmsError::Dp`] from the engine.
+    /// [`EmsError::MemoryBudget`] if the horizon's tables and solver would not fit the
+    /// settings' memory budget, [`EmsError::Dp`] from the engine.
     pub fn new(
         ems: &'e Ems,
         weights: &Weights,
@@ -123,6 +124,17 @@ impl<'e> Speed4eController<'e> {
         options.validate()?;
         let builder = ems.builder()?;
         let layout = builder.layout();
+        let m_p = options.prediction_horizon;
+        let estimate_bytes = crate::mpc::controller_bytes(layout, m_p);
+        let budget_bytes = ems.settings().resolved_memory_budget();
+        if estimate_bytes > budget_bytes {
+            return Err(EmsError::MemoryBudget {
+                what: format!("an MPC controller with m_p = {m_p}"),
+                storage: crate::TableStorage::Streaming.name(),
+                estimate_bytes,
+                budget_bytes,
+            });
+        }
         let problem = stepwise_problem(layout, Storage::Full, ems.settings().threads)?;
         let settings = MpcSettings {
             step_s,

@@ -8,6 +8,7 @@ use lifedrive_fatigue::{FailureMode, GearPart, StepDamage};
 use lifedrive_load::LoadOptions;
 use lifedrive_powertrain::{DriveCycle, Speed4e, WheelRequest};
 
+use crate::memory::{MemoryPlan, TableStorage};
 use crate::model::{Accumulated, Stepwise, control_axis, dp_settings, gear_axis, stepwise_problem};
 use crate::result::{EmsResult, FlankDamages, ModeResult, PartResult, StepRecord, StrategyKind};
 use crate::settings::{AccumulatedSettings, EmsSettings, FlankAccounting, MpcOptions, Weights};
@@ -210,6 +211,128 @@ impl Ems {
             build_s: started.elapsed().as_secs_f64(),
             operating_points: builder.operating_points,
         })
+    }
+
+    /// What a strategy over `cycle` would hold with the stage tables kept and streamed, and the
+    /// storage it gets under the settings' budget and choice ([`EmsSettings::memory_budget_bytes`],
+    /// [`EmsSettings::storage`]). Only [`Strategy::Dp`] and [`Strategy::Mpc`] can stream; the
+    /// others need the tables.
+    ///
+    /// # Errors
+    /// [`EmsError::MemoryBudget`] if no storage fits, naming the estimate and the budget;
+    /// [`EmsError::Setting`] for bad MPC options.
+    pub fn memory_plan(
+        &self,
+        cycle: &DriveCycle,
+        strategy: &Strategy,
+    ) -> Result<MemoryPlan, EmsError> {
+        let layout = self.layout()?;
+        let steps = cycle.step_count();
+        let held = crate::memory::cycle_bytes(steps);
+        let block = self.settings.streaming_block_steps;
+        let tables = self.tables_bytes(layout, steps, 1)?;
+        let (tables, streaming, what) = match strategy {
+            Strategy::Mpc(o) => {
+                let m_p = o.prediction_horizon.min(steps.max(1));
+                (
+                    tables + crate::mpc::controller_bytes(layout, m_p) + steps as u64 * 8,
+                    held + crate::streaming::mpc_bytes(layout, steps, block, m_p),
+                    format!("mpc (m_p = {}) on {steps} steps", o.prediction_horizon),
+                )
+            }
+            Strategy::Dp => (
+                tables,
+                held + crate::streaming::dp_bytes(layout, steps, block),
+                format!("dp on {steps} steps"),
+            ),
+            _ => return self.tables_plan(cycle, 1),
+        };
+        crate::memory::choose(
+            &what,
+            self.settings.storage,
+            tables,
+            streaming,
+            self.settings.resolved_memory_budget(),
+        )
+    }
+
+    /// What the stage tables of `cycle` and `runs` DP results with their per-step records
+    /// would hold: the plan of a study that shares one set of tables (a beta sweep).
+    ///
+    /// # Errors
+    /// [`EmsError::MemoryBudget`] if that is above the budget, or streaming is forced.
+    pub fn tables_plan(&self, cycle: &DriveCycle, runs: usize) -> Result<MemoryPlan, EmsError> {
+        let steps = cycle.step_count();
+        let tables = self.tables_bytes(self.layout()?, steps, runs)?;
+        let choice = match self.settings.storage {
+            crate::StorageChoice::Streaming => crate::StorageChoice::Streaming,
+            _ => crate::StorageChoice::Tables,
+        };
+        crate::memory::choose(
+            &format!("stage tables for {runs} results on {steps} steps"),
+            choice,
+            tables,
+            u64::MAX,
+            self.settings.resolved_memory_budget(),
+        )
+    }
+
+    /// Bytes of the tables of `steps` stages, a DP solver over them and `runs` results.
+    fn tables_bytes(
+        &self,
+        layout: ControlLayout,
+        steps: usize,
+        runs: usize,
+    ) -> Result<u64, EmsError> {
+        let solver = stepwise_problem(layout, Storage::PolicyOnly, Some(1))?
+            .memory_estimate(steps.max(1))
+            .total_bytes;
+        // Per result: its records, its controls and the engine's trajectory.
+        let per_run = crate::memory::RECORD_BYTES + 8 + 64;
+        let per_step = crate::memory::stage_bytes(layout) + runs as u64 * per_run;
+        Ok(crate::memory::cycle_bytes(steps)
+            .saturating_add((steps as u64).saturating_mul(per_step))
+            .saturating_add(solver))
+    }
+
+    /// Runs [`Strategy::Dp`] or [`Strategy::Mpc`] (the others: any strategy) over `cycle` in the
+    /// storage [`Ems::memory_plan`] chooses, refusing before it starts if none fits. With the
+    /// tables kept this is [`Ems::stage_tables`] then [`Ems::run`]; streamed, the same numbers
+    /// in bounded memory, and the result keeps no per-step records
+    /// ([`EmsResult::storage`] says which). `sink`, if given, receives every step's record in
+    /// order, in both storages.
+    ///
+    /// # Errors
+    /// [`EmsError::MemoryBudget`] as [`Ems::memory_plan`]; those of [`Ems::stage_tables`] (the
+    /// same error, naming the same step, in both storages) and of the strategy.
+    pub fn run_cycle(
+        &self,
+        cycle: &DriveCycle,
+        weights: &Weights,
+        strategy: &Strategy,
+        mut sink: Option<crate::StepSink<'_>>,
+    ) -> Result<EmsResult, EmsError> {
+        weights.validate()?;
+        if let Strategy::Mpc(o) = strategy {
+            o.validate()?;
+        }
+        let plan = self.memory_plan(cycle, strategy)?;
+        match (plan.storage, strategy) {
+            (TableStorage::Streaming, Strategy::Dp) => self.dp_streaming(cycle, weights, sink),
+            (TableStorage::Streaming, Strategy::Mpc(o)) => {
+                self.mpc_streaming(cycle, weights, &o.clamped(cycle.step_count()), sink)
+            }
+            _ => {
+                let tables = self.stage_tables(cycle)?;
+                let result = self.run(&tables, weights, strategy)?;
+                if let Some(sink) = sink.as_mut() {
+                    for record in &result.steps {
+                        sink(record)?;
+                    }
+                }
+                Ok(result)
+            }
+        }
     }
 
     /// Runs a strategy.
@@ -512,121 +635,184 @@ impl Ems {
                 ));
             }
         }
-        let layout = tables.layout;
-        let mut slice = self.powertrain.at_wheel_speed(0.0)?;
-        let sun = self.sun.pitting_step();
-        let pinion = self.pinion.pitting_step();
-        let sun_root = self.sun.bending().map(|b| b.step());
-        let pinion_root = self.pinion.bending().map(|b| b.step());
+        let mut eval = Evaluation::new(self)?;
         let mut acc: Vec<Accumulator> = runs
             .iter()
             .map(|_| Accumulator::new(self, tables.len()))
             .collect();
         for (k, stage) in tables.stages.iter().enumerate() {
-            let request: &WheelRequest = &stage.request;
-            if slice.wheel_speed_rad_s().to_bits() != request.speed_rad_s.to_bits() {
-                slice.set_wheel_speed(request.speed_rad_s)?;
-            }
+            eval.at_stage(stage)?;
             for (run, a) in runs.iter().zip(acc.iter_mut()) {
-                let c = run.controls[k];
-                let bad = |why: &str| {
-                    crate::error::setting(
-                        format!("controls[{}]", stage.step),
-                        c,
-                        format!("a feasible control of the step's table: {why}"),
-                    )
-                };
-                let entry = stage
-                    .entries
-                    .get(c)
-                    .ok_or_else(|| bad("index out of the table"))?;
-                if !entry.is_feasible() {
-                    return Err(bad("this one is infeasible"));
-                }
-                let g = layout.gear_index(c);
-                let p = slice
-                    .operating_point(request.torque_nm, entry.em1_torque_nm, layout.gear(c))
-                    .map_err(|e| bad(&e.to_string()))?;
-                let shift_j = run.weights.shift.cost_j(
-                    g == a.gear,
-                    stage.em2_kinetic_j[a.gear],
-                    stage.em2_kinetic_j[g],
-                );
-                if g != a.gear {
-                    a.shift_count += 1;
-                }
-                a.gear = g;
-                let dt = stage.dt_s;
-                let (t1, w1) = (p.em1.torque_nm, p.em1.speed_rad_s);
-                let (t2, w2) = (p.em2.torque_nm, p.em2.speed_rad_s);
-                let bound = stage.limit_bound;
-                let (sd, ss) = a
-                    .sun
-                    .pitting
-                    .record(sun, t1, w1, dt, bound & Stage::SUN_FLANK);
-                let (pd, ps) =
-                    a.pinion
-                        .pitting
-                        .record(pinion, t2, w2, dt, bound & Stage::PINION_FLANK);
-                let root = |m: &mut Option<ModeAcc>, s: Option<&StepDamage>, t, w, bit| match (
-                    m.as_mut(),
-                    s,
-                ) {
-                    (Some(m), Some(s)) => m.record(s, t, w, dt, bound & bit).0,
-                    _ => 0.0,
-                };
-                let sb = root(&mut a.sun.bending, sun_root, t1, w1, Stage::SUN_ROOT);
-                let pb = root(
-                    &mut a.pinion.bending,
-                    pinion_root,
-                    t2,
-                    w2,
-                    Stage::PINION_ROOT,
-                );
-                a.deviation_sq += (sd - pd) * (sd - pd);
-                a.fatigue_term += entry.fatigue_sq;
-                if entry.over_limits != 0 {
-                    a.overload_steps += 1;
-                    a.max_overload = a.max_overload.max(stage.overload);
-                }
-                let loss_w = p.total_loss_w() - p.brake_loss_w;
-                a.battery += p.battery_power_w() * dt + shift_j;
-                a.wheel += p.wheel_power_w() * dt;
-                a.loss += loss_w * dt;
-                a.brake += p.brake_loss_w * dt;
-                a.aux += p.auxiliary_power_w * dt;
-                a.shift += shift_j;
-                a.steps.push(StepRecord {
-                    time_s: stage.time_s,
-                    speed_m_s: stage.speed_m_s,
-                    wheel_speed_rad_s: request.speed_rad_s,
-                    wheel_torque_nm: request.torque_nm,
-                    wheel_power_w: p.wheel_power_w(),
-                    control: c,
-                    gear: layout.gear(c).index(),
-                    em1_torque_nm: p.em1.torque_nm,
-                    em1_speed_rad_s: p.em1.speed_rad_s,
-                    em2_torque_nm: p.em2.torque_nm,
-                    em2_speed_rad_s: p.em2.speed_rad_s,
-                    battery_power_w: p.battery_power_w(),
-                    loss_power_w: loss_w,
-                    brake_power_w: p.brake_loss_w,
-                    auxiliary_power_w: p.auxiliary_power_w,
-                    shift_energy_j: shift_j,
-                    sun_stress_mpa: ss,
-                    pinion_stress_mpa: ps,
-                    sun_damage: sd,
-                    pinion_damage: pd,
-                    sun_bending_damage: sb,
-                    pinion_bending_damage: pb,
-                });
+                let record = eval.add(stage, tables.layout, &run.weights, run.controls[k], a)?;
+                a.steps.push(record);
             }
         }
+        let info = CycleInfo::of(tables);
         Ok(runs
             .iter()
             .zip(acc)
-            .map(|(run, a)| a.finish(self, tables, run))
+            .map(|(run, a)| a.finish(self, &info, run))
             .collect())
+    }
+}
+
+/// What an evaluation pass resolves once: the per-speed slice of the maps and the parts' steps.
+pub(crate) struct Evaluation<'e> {
+    slice: lifedrive_powertrain::Speed4eAtSpeed<'e>,
+    sun: &'e StepDamage,
+    pinion: &'e StepDamage,
+    sun_root: Option<&'e StepDamage>,
+    pinion_root: Option<&'e StepDamage>,
+}
+
+impl<'e> Evaluation<'e> {
+    pub(crate) fn new(ems: &'e Ems) -> Result<Self, EmsError> {
+        Ok(Self {
+            slice: ems.powertrain.at_wheel_speed(0.0)?,
+            sun: ems.sun.pitting_step(),
+            pinion: ems.pinion.pitting_step(),
+            sun_root: ems.sun.bending().map(|b| b.step()),
+            pinion_root: ems.pinion.bending().map(|b| b.step()),
+        })
+    }
+
+    /// Resolves the maps at the stage's wheel speed (only if it moved).
+    pub(crate) fn at_stage(&mut self, stage: &Stage) -> Result<(), EmsError> {
+        let w = stage.request.speed_rad_s;
+        if self.slice.wheel_speed_rad_s().to_bits() != w.to_bits() {
+            self.slice.set_wheel_speed(w)?;
+        }
+        Ok(())
+    }
+
+    /// Applies control `c` at `stage` (resolved by [`Evaluation::at_stage`]) to the sums `a`;
+    /// returns the step's record.
+    pub(crate) fn add(
+        &mut self,
+        stage: &Stage,
+        layout: ControlLayout,
+        weights: &Weights,
+        c: usize,
+        a: &mut Accumulator,
+    ) -> Result<StepRecord, EmsError> {
+        let Self {
+            slice,
+            sun,
+            pinion,
+            sun_root,
+            pinion_root,
+        } = self;
+        let (sun, pinion, sun_root, pinion_root) = (*sun, *pinion, *sun_root, *pinion_root);
+        let request: &WheelRequest = &stage.request;
+        let bad = |why: &str| {
+            crate::error::setting(
+                format!("controls[{}]", stage.step),
+                c,
+                format!("a feasible control of the step's table: {why}"),
+            )
+        };
+        let entry = stage
+            .entries
+            .get(c)
+            .ok_or_else(|| bad("index out of the table"))?;
+        if !entry.is_feasible() {
+            return Err(bad("this one is infeasible"));
+        }
+        let g = layout.gear_index(c);
+        let p = slice
+            .operating_point(request.torque_nm, entry.em1_torque_nm, layout.gear(c))
+            .map_err(|e| bad(&e.to_string()))?;
+        let shift_j = weights.shift.cost_j(
+            g == a.gear,
+            stage.em2_kinetic_j[a.gear],
+            stage.em2_kinetic_j[g],
+        );
+        if g != a.gear {
+            a.shift_count += 1;
+        }
+        a.gear = g;
+        let dt = stage.dt_s;
+        let (t1, w1) = (p.em1.torque_nm, p.em1.speed_rad_s);
+        let (t2, w2) = (p.em2.torque_nm, p.em2.speed_rad_s);
+        let bound = stage.limit_bound;
+        let (sd, ss) = a
+            .sun
+            .pitting
+            .record(sun, t1, w1, dt, bound & Stage::SUN_FLANK);
+        let (pd, ps) = a
+            .pinion
+            .pitting
+            .record(pinion, t2, w2, dt, bound & Stage::PINION_FLANK);
+        let root =
+            |m: &mut Option<ModeAcc>, s: Option<&StepDamage>, t, w, bit| match (m.as_mut(), s) {
+                (Some(m), Some(s)) => m.record(s, t, w, dt, bound & bit).0,
+                _ => 0.0,
+            };
+        let sb = root(&mut a.sun.bending, sun_root, t1, w1, Stage::SUN_ROOT);
+        let pb = root(
+            &mut a.pinion.bending,
+            pinion_root,
+            t2,
+            w2,
+            Stage::PINION_ROOT,
+        );
+        a.deviation_sq += (sd - pd) * (sd - pd);
+        a.fatigue_term += entry.fatigue_sq;
+        if entry.over_limits != 0 {
+            a.overload_steps += 1;
+            a.max_overload = a.max_overload.max(stage.overload);
+        }
+        let loss_w = p.total_loss_w() - p.brake_loss_w;
+        a.battery += p.battery_power_w() * dt + shift_j;
+        a.wheel += p.wheel_power_w() * dt;
+        a.loss += loss_w * dt;
+        a.brake += p.brake_loss_w * dt;
+        a.aux += p.auxiliary_power_w * dt;
+        a.shift += shift_j;
+        Ok(StepRecord {
+            time_s: stage.time_s,
+            speed_m_s: stage.speed_m_s,
+            wheel_speed_rad_s: request.speed_rad_s,
+            wheel_torque_nm: request.torque_nm,
+            wheel_power_w: p.wheel_power_w(),
+            control: c,
+            gear: layout.gear(c).index(),
+            em1_torque_nm: p.em1.torque_nm,
+            em1_speed_rad_s: p.em1.speed_rad_s,
+            em2_torque_nm: p.em2.torque_nm,
+            em2_speed_rad_s: p.em2.speed_rad_s,
+            battery_power_w: p.battery_power_w(),
+            loss_power_w: loss_w,
+            brake_power_w: p.brake_loss_w,
+            auxiliary_power_w: p.auxiliary_power_w,
+            shift_energy_j: shift_j,
+            sun_stress_mpa: ss,
+            pinion_stress_mpa: ps,
+            sun_damage: sd,
+            pinion_damage: pd,
+            sun_bending_damage: sb,
+            pinion_bending_damage: pb,
+        })
+    }
+}
+
+/// What a result takes from its cycle.
+pub(crate) struct CycleInfo {
+    pub(crate) name: String,
+    pub(crate) distance_m: f64,
+    /// Time spent building stage tables, s.
+    pub(crate) tables_s: f64,
+    pub(crate) storage: crate::TableStorage,
+}
+
+impl CycleInfo {
+    fn of(tables: &StageTables) -> Self {
+        Self {
+            name: tables.cycle_name.clone(),
+            distance_m: tables.distance_m,
+            tables_s: tables.build_s,
+            storage: crate::TableStorage::Tables,
+        }
     }
 }
 
@@ -747,8 +933,8 @@ impl PartAcc {
 }
 
 /// Sums along one trajectory.
-struct Accumulator {
-    steps: Vec<StepRecord>,
+pub(crate) struct Accumulator {
+    pub(crate) steps: Vec<StepRecord>,
     gear: usize,
     battery: f64,
     wheel: f64,
@@ -766,7 +952,7 @@ struct Accumulator {
 }
 
 impl Accumulator {
-    fn new(ems: &Ems, steps: usize) -> Self {
+    pub(crate) fn new(ems: &Ems, steps: usize) -> Self {
         Self {
             steps: Vec::with_capacity(steps),
             gear: 0,
@@ -786,8 +972,8 @@ impl Accumulator {
         }
     }
 
-    fn finish(self, ems: &Ems, tables: &StageTables, run: &Run<'_>) -> EmsResult {
-        let distance_km = tables.distance_m / 1000.0;
+    pub(crate) fn finish(self, ems: &Ems, info: &CycleInfo, run: &Run<'_>) -> EmsResult {
+        let distance_km = info.distance_m / 1000.0;
         let conventions = ems.settings.conventions;
         let flanks = conventions.flanks;
         let sun = self.sun.finish(ems.sun.name(), distance_km, flanks);
@@ -807,7 +993,7 @@ impl Accumulator {
         EmsResult {
             strategy: run.strategy,
             beta,
-            cycle: tables.cycle_name.clone(),
+            cycle: info.name.clone(),
             distance_km,
             steps: self.steps,
             energy_kwh,
@@ -839,10 +1025,11 @@ impl Accumulator {
             overload_steps: self.overload_steps,
             max_overload: self.max_overload,
             runtime_s: run.runtime_s,
-            tables_s: tables.build_s,
+            tables_s: info.tables_s,
             evaluations: run.evaluations,
             fallbacks: 0,
             solve_times: None,
+            storage: info.storage,
             threads: match run.strategy {
                 StrategyKind::Dp | StrategyKind::DpAccumulated | StrategyKind::Mpc => {
                     ems.settings.resolved_threads()

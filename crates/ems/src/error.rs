@@ -180,6 +180,31 @@ pub enum EmsError {
         /// What is wrong, naming the setting.
         message: String,
     },
+    /// A run would not fit the memory budget ([`crate::EmsSettings::memory_budget_bytes`]):
+    /// refused before anything is allocated, with the estimate of the storage that came closest.
+    #[error(
+        "{what} needs about {} ({storage} storage), above the memory budget of {}: raise \
+         `--memory-budget` (`memory_budget_bytes`), or shorten the cycle or the horizon",
+        crate::memory::human(*estimate_bytes),
+        crate::memory::human(*budget_bytes)
+    )]
+    MemoryBudget {
+        /// The run, e.g. `dp on 1000000 steps`.
+        what: String,
+        /// The storage estimated (`tables`, `streaming`).
+        storage: &'static str,
+        /// The estimate, bytes.
+        estimate_bytes: u64,
+        /// The budget, bytes.
+        budget_bytes: u64,
+    },
+    /// A [`crate::StepSink`] could not take a step's record (a trajectory file that cannot be
+    /// written).
+    #[error("{reason}")]
+    Sink {
+        /// What failed, naming the file.
+        reason: String,
+    },
     /// A calibration knob cannot reach its target within its bracket.
     #[error("calibration of `{knob}`: {reason}")]
     Calibration {

@@ -16,11 +16,13 @@ mod calibration;
 mod controller;
 mod ems;
 mod error;
+mod memory;
 mod model;
 mod mpc;
 mod result;
 mod sensitivity;
 mod settings;
+mod streaming;
 mod tables;
 mod trips;
 
@@ -31,6 +33,10 @@ pub use calibration::{
 pub use controller::{Command, Speed4eController};
 pub use ems::{DpSweep, Ems, Strategy};
 pub use error::{EmsError, Shortfall};
+pub use memory::{
+    MemoryPlan, STREAMING_BLOCK, StorageChoice, TableStorage, cycle_bytes,
+    default_memory_budget_bytes, parse_bytes,
+};
 pub use result::{
     EmsResult, FlankDamages, ModeResult, PartResult, SolveTimes, StepRecord, StrategyKind,
 };
@@ -43,6 +49,7 @@ pub use settings::{
     MpcOptions, PAPER_BETA_COUNT, Prediction, ShiftCost, SpeedPrediction, StaticLimits, Weights,
     miner_name, paper_beta, paper_betas, static_name,
 };
+pub use streaming::StepSink;
 
 /// The fatigue crate's conventions and failure modes, as the settings and results name them.
 pub use lifedrive_fatigue::{FailureMode, MinerRule, StaticConvention};

@@ -292,6 +292,8 @@ pub(crate) fn run(
     options: &MpcOptions,
 ) -> Result<EmsResult, EmsError> {
     let started = Instant::now();
+    // A horizon longer than the cycle gives the same controls as one as long as the cycle.
+    let options = &options.clamped(tables.len());
     let mut controller = Speed4eController::new(ems, weights, options, tables.step_s())?;
     let stages = tables.stages();
     controller.start(Some(stages.len()))?;
@@ -321,4 +323,14 @@ pub(crate) fn run(
     result.fallbacks = fallbacks;
     result.solve_times = Some(SolveTimes::of(&mut solve_times));
     Ok(result)
+}
+
+/// Bytes a controller with horizon `m_p` holds: the predicted stages' tables and the horizon
+/// solver (stored cost-to-go and policy of every stage of the horizon).
+pub(crate) fn controller_bytes(layout: crate::ControlLayout, m_p: usize) -> u64 {
+    let solver = crate::model::stepwise_problem(layout, lifedrive_dp::Storage::Full, Some(1))
+        .map_or(u64::MAX, |p| p.memory_estimate(m_p).total_bytes);
+    (m_p as u64)
+        .saturating_mul(crate::memory::stage_bytes(layout))
+        .saturating_add(solver)
 }

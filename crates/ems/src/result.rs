@@ -254,6 +254,10 @@ pub struct EmsResult {
     /// resolved to the ambient pool's size); 1 for the baselines, which have no DP.
     #[serde(default)]
     pub threads: usize,
+    /// Where the stage tables lived: kept ([`crate::TableStorage::Tables`], `steps` holds every
+    /// step) or built block by block ([`crate::TableStorage::Streaming`], `steps` empty).
+    #[serde(default)]
+    pub storage: crate::TableStorage,
 }
 
 /// Controller time per receding-horizon solve: prediction, the predicted stages' tables and

@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::EmsError;
 use crate::error::setting;
+use crate::memory::StorageChoice;
 
 /// Number of weight factors of eq. (20), `p = 0..=19`.
 pub const PAPER_BETA_COUNT: usize = 20;
@@ -296,6 +297,17 @@ pub struct EmsSettings {
     /// bit-identical for any count; each records the count it ran with
     /// ([`crate::EmsResult::threads`]).
     pub threads: Option<usize>,
+    /// Bytes a run over a whole cycle may hold; the strategies choose their storage from it
+    /// ([`crate::Ems::memory_plan`]). `None` (default):
+    /// [`crate::default_memory_budget_bytes`], a quarter of the machine's memory.
+    pub memory_budget_bytes: Option<u64>,
+    /// Which storage the strategies may choose: [`StorageChoice::Auto`] (default) keeps the
+    /// stage tables when they fit the budget and streams them otherwise.
+    pub storage: StorageChoice,
+    /// Steps per block of the streaming storage: the tables of one block are held at a time
+    /// (default [`crate::STREAMING_BLOCK`], about 14 MB on the default grid). Results do not
+    /// depend on it.
+    pub streaming_block_steps: usize,
 }
 
 impl Default for EmsSettings {
@@ -305,6 +317,9 @@ impl Default for EmsSettings {
             conventions: Conventions::default(),
             static_limits: StaticLimits::default(),
             threads: None,
+            memory_budget_bytes: None,
+            storage: StorageChoice::Auto,
+            streaming_block_steps: crate::memory::STREAMING_BLOCK,
         }
     }
 }
@@ -355,6 +370,16 @@ impl EmsSettings {
         if self.threads == Some(0) {
             return Err(setting("threads", 0, "at least 1 (or left out: all cores)"));
         }
+        if self.streaming_block_steps == 0 {
+            return Err(setting("streaming_block_steps", 0, "at least 1"));
+        }
+        if self.memory_budget_bytes == Some(0) {
+            return Err(setting(
+                "memory_budget_bytes",
+                0,
+                "a positive number of bytes (or left out: a quarter of the machine's memory)",
+            ));
+        }
         Ok(())
     }
 
@@ -362,6 +387,13 @@ impl EmsSettings {
     /// pool's size (`RAYON_NUM_THREADS` if set, else the machine's cores).
     pub fn resolved_threads(&self) -> usize {
         self.threads.unwrap_or_else(ambient_threads)
+    }
+
+    /// The memory budget in bytes: `memory_budget_bytes`, or for `None`
+    /// [`crate::default_memory_budget_bytes`].
+    pub fn resolved_memory_budget(&self) -> u64 {
+        self.memory_budget_bytes
+            .unwrap_or_else(crate::memory::default_memory_budget_bytes)
     }
 }
 
@@ -568,6 +600,18 @@ impl MpcOptions {
     pub fn with_prediction(mut self, prediction: Prediction) -> Self {
         self.prediction = prediction;
         self
+    }
+
+    /// The same options for a run of `steps` steps: `m_p` (and `m_c`) no longer than the run.
+    /// The horizon shrinks at the end of a run anyway, so the controls are the same, and a
+    /// horizon far longer than the cycle costs no memory.
+    pub fn clamped(&self, steps: usize) -> Self {
+        let m_p = self.prediction_horizon.min(steps.max(1));
+        Self {
+            prediction_horizon: m_p,
+            control_horizon: self.control_horizon.min(m_p),
+            prediction: self.prediction.clone(),
+        }
     }
 
     /// Checks every field.
