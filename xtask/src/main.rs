@@ -6,6 +6,7 @@
 mod figures;
 mod fuzz;
 mod horizon;
+mod long_cycle;
 mod maps;
 
 use std::path::{Path, PathBuf};
@@ -27,6 +28,13 @@ const TASKS: &[(&str, &str, &str)] = &[
          for m_p = 1..30), fit runtime = a + b m_p and write docs/benchmarks.md and \
          docs/figures/horizon-runtime.svg; with --no-run, only re-read criterion's existing \
          output ($CRITERION_HOME, else $CARGO_TARGET_DIR/criterion, else target/criterion)",
+    ),
+    (
+        "long-cycle",
+        "--samples N [--base F.csv]",
+        "write a synthetic cycle of N samples to stdout, the base cycle (default \
+         cycles/wltc_class3b.csv) repeated: the long drives of docs/benchmarks.md, e.g. \
+         `cargo xtask long-cycle --samples 1000000 | speed4e dp --cycle -`",
     ),
     (
         "fuzz",
@@ -70,6 +78,26 @@ fn fuzz_args(args: &[String]) -> anyhow::Result<(u64, bool)> {
     Ok((seconds, if_available))
 }
 
+/// The options of `long-cycle`: samples and the base cycle.
+fn long_cycle_args(args: &[String]) -> anyhow::Result<(usize, String)> {
+    let (mut samples, mut base) = (None, "cycles/wltc_class3b.csv".to_owned());
+    let mut rest = args.iter();
+    while let Some(arg) = rest.next() {
+        let value = rest.next().map(String::as_str).unwrap_or("");
+        match arg.as_str() {
+            "--samples" => {
+                samples = Some(value.parse().ok().filter(|&n| n >= 2).ok_or_else(|| {
+                    anyhow::anyhow!("`--samples` needs a whole number >= 2, got `{value}`")
+                })?);
+            }
+            "--base" => base = value.to_owned(),
+            other => anyhow::bail!("`long-cycle` does not take `{other}`\n\n{}", usage()),
+        }
+    }
+    let samples = samples.ok_or_else(|| anyhow::anyhow!("`long-cycle` needs `--samples N`"))?;
+    Ok((samples, base))
+}
+
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
@@ -93,6 +121,9 @@ fn main() -> ExitCode {
                 usage()
             )),
         },
+        Some("long-cycle") => long_cycle_args(&args[1..]).and_then(|(samples, base)| {
+            long_cycle::run(&workspace_root(), samples, Path::new(&base))
+        }),
         Some("fuzz") => fuzz_args(&args[1..]).and_then(|(seconds, if_available)| {
             if if_available && !fuzz::available() {
                 println!("fuzz: skipped (no nightly toolchain with cargo-fuzz)");

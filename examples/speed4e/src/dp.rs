@@ -3,9 +3,9 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
-use lifedrive_ems::Weights;
+use lifedrive_ems::{Strategy, Weights};
 
-use crate::study::{BetaArgs, ProblemArgs, Summary, print_json, write_trajectory};
+use crate::study::{BetaArgs, ProblemArgs, Summary, print_json};
 
 /// Arguments of `dp`.
 #[derive(Debug, clap::Args)]
@@ -24,12 +24,15 @@ pub(crate) struct Args {
 
 pub(crate) fn run(args: &Args) -> Result<()> {
     let beta = args.beta.beta()?;
-    let loaded = args.problem.load()?;
-    let r = loaded.ems.dp(&loaded.tables, &Weights::beta(beta))?;
-    if let Some(path) = &args.trajectory {
-        write_trajectory(path, &r)?;
-    }
-    let summary = Summary::of(&r);
+    let problem = args.problem.load_problem()?;
+    let (r, plan) = args.problem.run(
+        &problem,
+        &Weights::beta(beta),
+        &Strategy::Dp,
+        args.trajectory.as_deref(),
+    )?;
+    let mut summary = Summary::of(&r);
+    summary.memory = Some(plan);
     if args.json {
         print_json(&summary)
     } else {
@@ -64,6 +67,14 @@ pub(crate) fn print_summary(s: &Summary) {
         s.limiting_part
     );
     out!("shifts             {}", s.shifts);
+    if let Some(m) = &s.memory {
+        out!(
+            "storage            {} (estimate {:.0} MB, budget {:.0} MB)",
+            s.storage.name(),
+            m.estimate_bytes as f64 / 1e6,
+            m.budget_bytes as f64 / 1e6
+        );
+    }
     out!(
         "runtime            {:.1} ms (+ {:.1} ms stage tables)",
         s.runtime_s * 1e3,

@@ -3,10 +3,10 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
-use lifedrive_ems::{MpcOptions, Weights, speed_forecast_rmse};
+use lifedrive_ems::{MpcOptions, Strategy, Weights, speed_forecast_rmse};
 
 use crate::dp::print_summary;
-use crate::study::{BetaArgs, MpcSummary, PredictorArg, ProblemArgs, print_json, write_trajectory};
+use crate::study::{BetaArgs, MpcSummary, PredictorArg, ProblemArgs, print_json};
 
 /// Arguments of `mpc`.
 #[derive(Debug, clap::Args)]
@@ -37,14 +37,15 @@ pub(crate) fn run(args: &Args) -> Result<()> {
     let options = MpcOptions::new(args.horizon, args.control_horizon)
         .with_prediction(args.predictor.prediction()?);
     options.validate()?;
-    let loaded = args.problem.load()?;
-    let r = loaded
-        .ems
-        .mpc(&loaded.tables, &Weights::beta(beta), &options)?;
-    if let Some(path) = &args.trajectory {
-        write_trajectory(path, &r)?;
-    }
+    let loaded = args.problem.load_problem()?;
+    let (r, plan) = args.problem.run(
+        &loaded,
+        &Weights::beta(beta),
+        &Strategy::Mpc(options.clone()),
+        args.trajectory.as_deref(),
+    )?;
     let mut summary = MpcSummary::of(&r, &options, args.predictor, loaded.cycle.duration_s());
+    summary.base.memory = Some(plan);
     // The horizon's predicted stages are 1..m_p - 1 steps ahead.
     summary.speed_rmse_m_s = speed_forecast_rmse(
         &options.prediction,

@@ -123,7 +123,8 @@ pub(crate) fn compute(problem: &ProblemArgs, quiet: bool) -> Result<Study> {
             s
         }
     };
-    let loaded = problem.load()?;
+    // The beta sweep, the baselines, the horizon sweep and the figures: a few dozen results.
+    let loaded = problem.load(64)?;
     t.load_and_tables_s = lap();
     let sweep = beta_sweep(&loaded, quiet)?;
     let best_p = sweep

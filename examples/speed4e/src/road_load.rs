@@ -28,6 +28,9 @@ pub(crate) struct Args {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub(crate) json: bool,
+    /// The memory budget (`--storage` has no effect here: there are no stage tables).
+    #[command(flatten)]
+    pub(crate) memory: crate::study::MemoryArgs,
 }
 
 /// The report, also the JSON object.
@@ -59,6 +62,19 @@ pub(crate) fn run(args: &Args) -> Result<()> {
     let (vehicle, warnings) =
         Vehicle::from_ron_file_with(&vehicle_path, load_options(args.allow_implausible))?;
     warn(&warnings);
+    let (estimate_bytes, budget_bytes) = (
+        lifedrive_ems::cycle_bytes(cycle.step_count()),
+        args.memory.budget(),
+    );
+    if estimate_bytes > budget_bytes {
+        return Err(lifedrive_ems::EmsError::MemoryBudget {
+            what: format!("the road load of {} steps", cycle.step_count()),
+            storage: "cycle",
+            estimate_bytes,
+            budget_bytes,
+        }
+        .into());
+    }
     let load = vehicle.road_load(&cycle)?;
     let distance_km = cycle.distance_m() / 1000.0;
     let positive = load.positive_energy_j() / J_PER_KWH;

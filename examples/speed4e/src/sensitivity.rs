@@ -99,7 +99,7 @@ pub(crate) fn compute(loaded: &Loaded) -> Result<Sensitivity> {
 }
 
 pub(crate) fn run(args: &Args) -> Result<()> {
-    let loaded = args.problem.load()?;
+    let loaded = args.problem.load(2 * lifedrive_ems::PAPER_BETA_COUNT)?;
     let s = compute(&loaded)?;
     if args.json {
         #[derive(serde::Serialize)]

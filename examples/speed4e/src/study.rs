@@ -7,9 +7,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lifedrive_ems::{
-    BetaScaling, Bounds, Conventions, DecayTable, Ems, EmsResult, EmsSettings, FailureMode,
-    FlankAccounting, MinerRule, MpcOptions, PartResult, Prediction, PredictorSpec, SpeedPrediction,
-    StageTables, StaticConvention, StaticLimits, TrainedSpeed, TripSet, fit_speed_predictor,
+    BetaScaling, Bounds, Conventions, DecayTable, Ems, EmsError, EmsResult, EmsSettings,
+    FailureMode, FlankAccounting, MemoryPlan, MinerRule, MpcOptions, PartResult, Prediction,
+    PredictorSpec, SpeedPrediction, StageTables, StaticConvention, StaticLimits, StepRecord,
+    StorageChoice, Strategy, TableStorage, TrainedSpeed, TripSet, Weights, fit_speed_predictor,
     paper_beta, trip_speeds,
 };
 use lifedrive_powertrain::{DriveCycle, LoadOptions, Speed4e, Vehicle};
@@ -41,6 +42,56 @@ pub(crate) struct ProblemArgs {
     /// each set's solves then serial.
     #[arg(long)]
     pub(crate) threads: Option<usize>,
+    /// The memory budget and the storage of the stage tables.
+    #[command(flatten)]
+    pub(crate) memory: MemoryArgs,
+}
+
+/// `--memory-budget` and `--storage` (`EmsSettings::memory_budget_bytes`, `storage`).
+#[derive(Debug, Clone, clap::Args)]
+pub(crate) struct MemoryArgs {
+    /// Memory the run may hold: `300M`, `1.5G`, `512MiB` or bytes (default: a quarter of the
+    /// machine's memory, less under a `ulimit -v` or a cgroup limit). A run that cannot fit is
+    /// refused before it starts, with the estimate.
+    #[arg(long, value_name = "SIZE", value_parser = parse_size)]
+    pub(crate) memory_budget: Option<u64>,
+    /// Where the stage tables live: `auto` keeps them if they fit the budget and streams them
+    /// block by block otherwise (dp, mpc); `tables` or `streaming` forces one.
+    #[arg(long, value_enum, default_value_t = StorageArg::Auto)]
+    pub(crate) storage: StorageArg,
+}
+
+/// `--storage`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum StorageArg {
+    /// Tables if they fit the budget, else streaming.
+    Auto,
+    /// Keep every stage table.
+    Tables,
+    /// Build the stage tables block by block.
+    Streaming,
+}
+
+impl MemoryArgs {
+    /// The budget, bytes (the default's when not given).
+    pub(crate) fn budget(&self) -> u64 {
+        self.memory_budget
+            .unwrap_or_else(lifedrive_ems::default_memory_budget_bytes)
+    }
+
+    /// The settings' storage choice.
+    pub(crate) fn choice(&self) -> StorageChoice {
+        match self.storage {
+            StorageArg::Auto => StorageChoice::Auto,
+            StorageArg::Tables => StorageChoice::Tables,
+            StorageArg::Streaming => StorageChoice::Streaming,
+        }
+    }
+}
+
+/// A `--memory-budget` value.
+fn parse_size(text: &str) -> Result<u64, String> {
+    lifedrive_ems::parse_bytes(text).map_err(|e| e.to_string())
 }
 
 /// The fatigue conventions of a study (`EmsSettings::conventions`, `static_limits`).
@@ -185,13 +236,32 @@ pub(crate) struct Loaded {
     pub(crate) tables: StageTables,
 }
 
+/// A loaded problem without its tables: the EMS and the cycle.
+pub(crate) struct Problem {
+    pub(crate) ems: Ems,
+    pub(crate) cycle: DriveCycle,
+}
+
 impl ProblemArgs {
-    /// Loads the vehicle (with the maps of its directory) and the cycle and builds the tables.
-    pub(crate) fn load(&self) -> Result<Loaded> {
-        let cycle_path = resolve(&self.cycle);
+    /// Loads the vehicle (with the maps of its directory) and the cycle and builds the tables,
+    /// for `runs` results (each keeps its per-step records); refused before the tables are
+    /// built if they would not fit the memory budget.
+    pub(crate) fn load(&self, runs: usize) -> Result<Loaded> {
+        let Problem { ems, cycle } = self.load_problem()?;
+        ems.tables_plan(&cycle, runs)?;
+        let tables = ems
+            .stage_tables(&cycle)
+            .with_context(|| format!("{}", resolve(&self.cycle).display()))?;
+        Ok(Loaded { ems, cycle, tables })
+    }
+
+    /// Loads the vehicle (with the maps of its directory) and the cycle.
+    pub(crate) fn load_problem(&self) -> Result<Problem> {
         let vehicle_path = resolve(&self.vehicle);
         let settings = EmsSettings {
             threads: self.threads,
+            memory_budget_bytes: self.memory.memory_budget,
+            storage: self.memory.choice(),
             ..self.conventions.settings()
         };
         let ems = load_ems(
@@ -200,10 +270,44 @@ impl ProblemArgs {
             load_options(self.allow_implausible),
         )?;
         let cycle = load_cycle(&self.cycle)?;
-        let tables = ems
-            .stage_tables(&cycle)
-            .with_context(|| format!("{}", cycle_path.display()))?;
-        Ok(Loaded { ems, cycle, tables })
+        Ok(Problem { ems, cycle })
+    }
+
+    /// Runs `strategy` over the cycle in the storage the budget allows
+    /// ([`Ems::run_cycle`]), writing the trajectory CSV to `trajectory` as it goes.
+    pub(crate) fn run(
+        &self,
+        problem: &Problem,
+        weights: &Weights,
+        strategy: &Strategy,
+        trajectory: Option<&Path>,
+    ) -> Result<(EmsResult, MemoryPlan)> {
+        let plan = problem.ems.memory_plan(&problem.cycle, strategy)?;
+        let mut writer = match trajectory {
+            Some(path) => Some((
+                csv::Writer::from_path(path)
+                    .with_context(|| format!("{}: cannot create", path.display()))?,
+                path,
+            )),
+            None => None,
+        };
+        let mut write = |step: &StepRecord| -> Result<(), EmsError> {
+            if let Some((w, path)) = writer.as_mut() {
+                w.serialize(step).map_err(|e| EmsError::Sink {
+                    reason: format!("{}: cannot write: {e}", path.display()),
+                })?;
+            }
+            Ok(())
+        };
+        let result = problem
+            .ems
+            .run_cycle(&problem.cycle, weights, strategy, Some(&mut write))
+            .with_context(|| format!("{}", resolve(&self.cycle).display()))?;
+        if let Some((w, path)) = writer.as_mut() {
+            w.flush()
+                .with_context(|| format!("{}: cannot write", path.display()))?;
+        }
+        Ok((result, plan))
     }
 }
 
@@ -350,6 +454,11 @@ pub(crate) struct Summary {
     pub(crate) damage_ratio: f64,
     /// Threads the strategy's DP solves ran with (1 for the baselines).
     pub(crate) threads: usize,
+    /// Where the stage tables lived (`tables`: kept; `streaming`: built block by block).
+    pub(crate) storage: TableStorage,
+    /// The memory estimate and budget the storage was chosen from (dp and mpc).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub(crate) memory: Option<MemoryPlan>,
 }
 
 /// The two parts' details.
@@ -394,6 +503,8 @@ impl Summary {
             fatigue_term: r.fatigue_term,
             damage_ratio: r.damage_ratio,
             threads: r.threads,
+            storage: r.storage,
+            memory: None,
         }
     }
 }
@@ -464,19 +575,6 @@ impl MpcSummary {
             fallbacks: r.fallbacks,
         }
     }
-}
-
-/// Writes the per-step trajectory of a run: one row per step, the header names carry the units.
-pub(crate) fn write_trajectory(path: &Path, r: &EmsResult) -> Result<()> {
-    let mut w = csv::Writer::from_path(path)
-        .with_context(|| format!("{}: cannot create", path.display()))?;
-    for step in &r.steps {
-        w.serialize(step)
-            .with_context(|| format!("{}: cannot write", path.display()))?;
-    }
-    w.flush()
-        .with_context(|| format!("{}: cannot write", path.display()))?;
-    Ok(())
 }
 
 /// A progress bar on stderr, hidden with `quiet` or when stderr is not a terminal.

@@ -77,7 +77,7 @@ pub(crate) fn beta_sweep(
 }
 
 pub(crate) fn run_beta(args: &BetaSweepArgs) -> Result<()> {
-    let loaded = args.problem.load()?;
+    let loaded = args.problem.load(lifedrive_ems::PAPER_BETA_COUNT)?;
     let sweep = beta_sweep(&loaded, args.quiet)?;
     let rows: Vec<&Swept<Summary>> = sweep.iter().map(|(_, s)| s).collect();
     if args.json {
@@ -149,8 +149,8 @@ pub(crate) fn run_horizon(args: &HorizonSweepArgs) -> Result<()> {
         (Some(_), _) => None,
         (None, p) => Some(p.unwrap_or(14)),
     };
-    let loaded = args.problem.load()?;
     let horizons: Vec<usize> = (args.from..=args.to).collect();
+    let loaded = args.problem.load(horizons.len() + 1)?;
     let sweep = horizon_sweep(
         &loaded,
         beta,
