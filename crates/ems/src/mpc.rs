@@ -292,7 +292,9 @@ pub(crate) fn run(
     options: &MpcOptions,
 ) -> Result<EmsResult, EmsError> {
     let started = Instant::now();
-    // A horizon longer than the cycle gives the same controls as one as long as the cycle.
+    // A horizon longer than the cycle gives the same controls as one as long as the cycle
+    // (checked first, so that the options' errors are those the caller wrote).
+    options.validate()?;
     let options = &options.clamped(tables.len());
     let mut controller = Speed4eController::new(ems, weights, options, tables.step_s())?;
     let stages = tables.stages();

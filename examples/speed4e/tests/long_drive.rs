@@ -112,7 +112,10 @@ fn long_drives_stream_within_the_limit_or_are_refused_before_they_start() {
     ));
     assert_eq!(mpc["storage"], "streaming");
     let mpc_energy = mpc["energy_kwh_per_100km"].as_f64().unwrap();
-    assert!((mpc_energy - energy).abs() < 0.05 * energy, "{mpc_energy} {energy}");
+    assert!(
+        (mpc_energy - energy).abs() < 0.05 * energy,
+        "{mpc_energy} {energy}"
+    );
 
     // Kept tables cannot fit: refused with the estimate and the budget, before any table.
     let err = refused(&limited(
