@@ -516,6 +516,7 @@ impl PyEmsResult {
             "objective_j": r.objective_j,
             "evaluations": r.evaluations,
             "fallbacks": r.fallbacks,
+            "storage": r.storage,
         });
         let d = json_value(py, &summary)?.cast_into::<PyDict>()?;
         d.set_item("trajectory", self.trajectory(py)?)?;

@@ -54,8 +54,9 @@ def test_dp_equals_the_cli_json(study, short_cycle):
         assert traj["battery_power_w"].dtype == np.float64
 
 
-# Every summary key of `speed4e dp --json` but the wall-clock times.
-TIMES = {"runtime_s", "tables_s"}
+# Every summary key of `speed4e dp --json` but the wall-clock times and the memory plan (its
+# budget depends on the machine).
+TIMES = {"runtime_s", "tables_s", "memory"}
 
 CONVENTIONS = [
     {},
