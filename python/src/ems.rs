@@ -161,6 +161,7 @@ fn settings(
     beta_scaling: &str,
     static_limits: &str,
 ) -> PyResult<EmsSettings> {
+    let defaults = EmsSettings::default();
     let s = EmsSettings {
         em1_step_nm,
         conventions: Conventions {
@@ -211,6 +212,10 @@ fn settings(
         )?,
         // `None`: all cores, as the CLI's default.
         threads,
+        // The budget, storage and block of the CLI's defaults.
+        memory_budget_bytes: defaults.memory_budget_bytes,
+        storage: defaults.storage,
+        streaming_block_steps: defaults.streaming_block_steps,
     };
     s.validate().map_err(errors::ems)?;
     Ok(s)
@@ -660,6 +665,7 @@ impl PyEmsResult {
             "evaluations": r.evaluations,
             "fallbacks": r.fallbacks,
             "threads": r.threads,
+            "storage": r.storage,
         });
         let d = json_value(py, &summary)?.cast_into::<PyDict>()?;
         d.set_item("trajectory", self.trajectory(py)?)?;

@@ -10,7 +10,14 @@ use lifedrive_fatigue::GearPart;
 use lifedrive_load::LoadOptions;
 use lifedrive_powertrain::{DriveCycle, Speed4e};
 
+use lifedrive_dp::Storage;
 use lifedrive_powertrain::WheelRequest;
+
+use crate::memory::{MemoryPlan, TableStorage};
+use crate::model::stepwise_problem;
+use crate::result::EmsResult;
+use crate::settings::Weights;
+use crate::strategy::Strategy;
 
 use crate::EmsError;
 use crate::parallel::chunked;
@@ -201,6 +208,128 @@ impl Ems {
             build_s: started.elapsed().as_secs_f64(),
             operating_points,
         })
+    }
+
+    /// What a strategy over `cycle` would hold with the stage tables kept and streamed, and the
+    /// storage it gets under the settings' budget and choice ([`EmsSettings::memory_budget_bytes`],
+    /// [`EmsSettings::storage`]). Only [`Strategy::Dp`] and [`Strategy::Mpc`] can stream; the
+    /// others need the tables.
+    ///
+    /// # Errors
+    /// [`EmsError::MemoryBudget`] if no storage fits, naming the estimate and the budget;
+    /// [`EmsError::Setting`] for bad MPC options.
+    pub fn memory_plan(
+        &self,
+        cycle: &DriveCycle,
+        strategy: &Strategy,
+    ) -> Result<MemoryPlan, EmsError> {
+        let layout = self.layout()?;
+        let steps = cycle.step_count();
+        let held = crate::memory::cycle_bytes(steps);
+        let block = self.settings.streaming_block_steps;
+        let tables = self.tables_bytes(layout, steps, 1)?;
+        let (tables, streaming, what) = match strategy {
+            Strategy::Mpc(o) => {
+                let m_p = o.prediction_horizon.min(steps.max(1));
+                (
+                    tables + crate::mpc::controller_bytes(layout, m_p) + steps as u64 * 8,
+                    held + crate::streaming::mpc_bytes(layout, steps, block, m_p),
+                    format!("mpc (m_p = {}) on {steps} steps", o.prediction_horizon),
+                )
+            }
+            Strategy::Dp => (
+                tables,
+                held + crate::streaming::dp_bytes(layout, steps, block),
+                format!("dp on {steps} steps"),
+            ),
+            _ => return self.tables_plan(cycle, 1),
+        };
+        crate::memory::choose(
+            &what,
+            self.settings.storage,
+            tables,
+            streaming,
+            self.settings.resolved_memory_budget(),
+        )
+    }
+
+    /// What the stage tables of `cycle` and `runs` DP results with their per-step records
+    /// would hold: the plan of a study that shares one set of tables (a beta sweep).
+    ///
+    /// # Errors
+    /// [`EmsError::MemoryBudget`] if that is above the budget, or streaming is forced.
+    pub fn tables_plan(&self, cycle: &DriveCycle, runs: usize) -> Result<MemoryPlan, EmsError> {
+        let steps = cycle.step_count();
+        let tables = self.tables_bytes(self.layout()?, steps, runs)?;
+        let choice = match self.settings.storage {
+            crate::StorageChoice::Streaming => crate::StorageChoice::Streaming,
+            _ => crate::StorageChoice::Tables,
+        };
+        crate::memory::choose(
+            &format!("stage tables for {runs} results on {steps} steps"),
+            choice,
+            tables,
+            u64::MAX,
+            self.settings.resolved_memory_budget(),
+        )
+    }
+
+    /// Bytes of the tables of `steps` stages, a DP solver over them and `runs` results.
+    fn tables_bytes(
+        &self,
+        layout: ControlLayout,
+        steps: usize,
+        runs: usize,
+    ) -> Result<u64, EmsError> {
+        let solver = stepwise_problem(layout, Storage::PolicyOnly, Some(1))?
+            .memory_estimate(steps.max(1))
+            .total_bytes;
+        // Per result: its records, its controls and the engine's trajectory.
+        let per_run = crate::memory::RECORD_BYTES + 8 + 64;
+        let per_step = crate::memory::stage_bytes(layout) + runs as u64 * per_run;
+        Ok(crate::memory::cycle_bytes(steps)
+            .saturating_add((steps as u64).saturating_mul(per_step))
+            .saturating_add(solver))
+    }
+
+    /// Runs [`Strategy::Dp`] or [`Strategy::Mpc`] (the others: any strategy) over `cycle` in the
+    /// storage [`Ems::memory_plan`] chooses, refusing before it starts if none fits. With the
+    /// tables kept this is [`Ems::stage_tables`] then [`Ems::run`]; streamed, the same numbers
+    /// in bounded memory, and the result keeps no per-step records
+    /// ([`EmsResult::storage`] says which). `sink`, if given, receives every step's record in
+    /// order, in both storages.
+    ///
+    /// # Errors
+    /// [`EmsError::MemoryBudget`] as [`Ems::memory_plan`]; those of [`Ems::stage_tables`] (the
+    /// same error, naming the same step, in both storages) and of the strategy.
+    pub fn run_cycle(
+        &self,
+        cycle: &DriveCycle,
+        weights: &Weights,
+        strategy: &Strategy,
+        mut sink: Option<crate::StepSink<'_>>,
+    ) -> Result<EmsResult, EmsError> {
+        weights.validate()?;
+        if let Strategy::Mpc(o) = strategy {
+            o.validate()?;
+        }
+        let plan = self.memory_plan(cycle, strategy)?;
+        match (plan.storage, strategy) {
+            (TableStorage::Streaming, Strategy::Dp) => self.dp_streaming(cycle, weights, sink),
+            (TableStorage::Streaming, Strategy::Mpc(o)) => {
+                self.mpc_streaming(cycle, weights, &o.clamped(cycle.step_count()), sink)
+            }
+            _ => {
+                let tables = self.stage_tables(cycle)?;
+                let result = self.run(&tables, weights, strategy)?;
+                if let Some(sink) = sink.as_mut() {
+                    for record in &result.steps {
+                        sink(record)?;
+                    }
+                }
+                Ok(result)
+            }
+        }
     }
 
     /// The stages of steps `range` of `cycle` (wheel requests `requests`), and the operating

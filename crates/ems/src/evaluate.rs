@@ -8,7 +8,7 @@ use crate::EmsError;
 use crate::ems::Ems;
 use crate::result::{EmsResult, FlankDamages, ModeResult, PartResult, StepRecord, StrategyKind};
 use crate::settings::{FlankAccounting, Weights};
-use crate::tables::{Stage, StageTables};
+use crate::tables::{ControlLayout, Stage, StageTables};
 
 impl Ems {
     /// The result of applying `controls` (one table index per step, starting in neutral): the
@@ -57,121 +57,184 @@ impl Ems {
                 ));
             }
         }
-        let layout = tables.layout;
-        let mut slice = self.powertrain.at_wheel_speed(0.0)?;
-        let sun = self.sun.pitting_step();
-        let pinion = self.pinion.pitting_step();
-        let sun_root = self.sun.bending().map(|b| b.step());
-        let pinion_root = self.pinion.bending().map(|b| b.step());
+        let mut eval = Evaluation::new(self)?;
         let mut acc: Vec<Accumulator> = runs
             .iter()
             .map(|_| Accumulator::new(self, tables.len()))
             .collect();
         for (k, stage) in tables.stages.iter().enumerate() {
-            let request: &WheelRequest = &stage.request;
-            if slice.wheel_speed_rad_s().to_bits() != request.speed_rad_s.to_bits() {
-                slice.set_wheel_speed(request.speed_rad_s)?;
-            }
+            eval.at_stage(stage)?;
             for (run, a) in runs.iter().zip(acc.iter_mut()) {
-                let c = run.controls[k];
-                let bad = |why: &str| {
-                    crate::error::setting(
-                        format!("controls[{}]", stage.step),
-                        c,
-                        format!("a feasible control of the step's table: {why}"),
-                    )
-                };
-                let entry = stage
-                    .entries
-                    .get(c)
-                    .ok_or_else(|| bad("index out of the table"))?;
-                if !entry.is_feasible() {
-                    return Err(bad("this one is infeasible"));
-                }
-                let g = layout.gear_index(c);
-                let p = slice
-                    .operating_point(request.torque_nm, entry.em1_torque_nm, layout.gear(c))
-                    .map_err(|e| bad(&e.to_string()))?;
-                let shift_j = run.weights.shift.cost_j(
-                    g == a.gear,
-                    stage.em2_kinetic_j[a.gear],
-                    stage.em2_kinetic_j[g],
-                );
-                if g != a.gear {
-                    a.shift_count += 1;
-                }
-                a.gear = g;
-                let dt = stage.dt_s;
-                let (t1, w1) = (p.em1.torque_nm, p.em1.speed_rad_s);
-                let (t2, w2) = (p.em2.torque_nm, p.em2.speed_rad_s);
-                let bound = stage.limit_bound;
-                let (sd, ss) = a
-                    .sun
-                    .pitting
-                    .record(sun, t1, w1, dt, bound & Stage::SUN_FLANK);
-                let (pd, ps) =
-                    a.pinion
-                        .pitting
-                        .record(pinion, t2, w2, dt, bound & Stage::PINION_FLANK);
-                let root = |m: &mut Option<ModeAcc>, s: Option<&StepDamage>, t, w, bit| match (
-                    m.as_mut(),
-                    s,
-                ) {
-                    (Some(m), Some(s)) => m.record(s, t, w, dt, bound & bit).0,
-                    _ => 0.0,
-                };
-                let sb = root(&mut a.sun.bending, sun_root, t1, w1, Stage::SUN_ROOT);
-                let pb = root(
-                    &mut a.pinion.bending,
-                    pinion_root,
-                    t2,
-                    w2,
-                    Stage::PINION_ROOT,
-                );
-                a.deviation_sq += (sd - pd) * (sd - pd);
-                a.fatigue_term += entry.fatigue_sq;
-                if entry.over_limits != 0 {
-                    a.overload_steps += 1;
-                    a.max_overload = a.max_overload.max(stage.overload);
-                }
-                let loss_w = p.total_loss_w() - p.brake_loss_w;
-                a.battery += p.battery_power_w() * dt + shift_j;
-                a.wheel += p.wheel_power_w() * dt;
-                a.loss += loss_w * dt;
-                a.brake += p.brake_loss_w * dt;
-                a.aux += p.auxiliary_power_w * dt;
-                a.shift += shift_j;
-                a.steps.push(StepRecord {
-                    time_s: stage.time_s,
-                    speed_m_s: stage.speed_m_s,
-                    wheel_speed_rad_s: request.speed_rad_s,
-                    wheel_torque_nm: request.torque_nm,
-                    wheel_power_w: p.wheel_power_w(),
-                    control: c,
-                    gear: layout.gear(c).index(),
-                    em1_torque_nm: p.em1.torque_nm,
-                    em1_speed_rad_s: p.em1.speed_rad_s,
-                    em2_torque_nm: p.em2.torque_nm,
-                    em2_speed_rad_s: p.em2.speed_rad_s,
-                    battery_power_w: p.battery_power_w(),
-                    loss_power_w: loss_w,
-                    brake_power_w: p.brake_loss_w,
-                    auxiliary_power_w: p.auxiliary_power_w,
-                    shift_energy_j: shift_j,
-                    sun_stress_mpa: ss,
-                    pinion_stress_mpa: ps,
-                    sun_damage: sd,
-                    pinion_damage: pd,
-                    sun_bending_damage: sb,
-                    pinion_bending_damage: pb,
-                });
+                let record = eval.add(stage, tables.layout, &run.weights, run.controls[k], a)?;
+                a.steps.push(record);
             }
         }
+        let info = CycleInfo::of(tables);
         Ok(runs
             .iter()
             .zip(acc)
-            .map(|(run, a)| a.finish(self, tables, run))
+            .map(|(run, a)| a.finish(self, &info, run))
             .collect())
+    }
+}
+
+/// What an evaluation pass resolves once: the per-speed slice of the maps and the parts' steps.
+pub(crate) struct Evaluation<'e> {
+    slice: lifedrive_powertrain::Speed4eAtSpeed<'e>,
+    sun: &'e StepDamage,
+    pinion: &'e StepDamage,
+    sun_root: Option<&'e StepDamage>,
+    pinion_root: Option<&'e StepDamage>,
+}
+
+impl<'e> Evaluation<'e> {
+    pub(crate) fn new(ems: &'e Ems) -> Result<Self, EmsError> {
+        Ok(Self {
+            slice: ems.powertrain.at_wheel_speed(0.0)?,
+            sun: ems.sun.pitting_step(),
+            pinion: ems.pinion.pitting_step(),
+            sun_root: ems.sun.bending().map(|b| b.step()),
+            pinion_root: ems.pinion.bending().map(|b| b.step()),
+        })
+    }
+
+    /// Resolves the maps at the stage's wheel speed (only if it moved).
+    pub(crate) fn at_stage(&mut self, stage: &Stage) -> Result<(), EmsError> {
+        let w = stage.request.speed_rad_s;
+        if self.slice.wheel_speed_rad_s().to_bits() != w.to_bits() {
+            self.slice.set_wheel_speed(w)?;
+        }
+        Ok(())
+    }
+
+    /// Applies control `c` at `stage` (resolved by [`Evaluation::at_stage`]) to the sums `a`;
+    /// returns the step's record.
+    pub(crate) fn add(
+        &mut self,
+        stage: &Stage,
+        layout: ControlLayout,
+        weights: &Weights,
+        c: usize,
+        a: &mut Accumulator,
+    ) -> Result<StepRecord, EmsError> {
+        let Self {
+            slice,
+            sun,
+            pinion,
+            sun_root,
+            pinion_root,
+        } = self;
+        let (sun, pinion, sun_root, pinion_root) = (*sun, *pinion, *sun_root, *pinion_root);
+        let request: &WheelRequest = &stage.request;
+        let bad = |why: &str| {
+            crate::error::setting(
+                format!("controls[{}]", stage.step),
+                c,
+                format!("a feasible control of the step's table: {why}"),
+            )
+        };
+        let entry = stage
+            .entries
+            .get(c)
+            .ok_or_else(|| bad("index out of the table"))?;
+        if !entry.is_feasible() {
+            return Err(bad("this one is infeasible"));
+        }
+        let g = layout.gear_index(c);
+        let p = slice
+            .operating_point(request.torque_nm, entry.em1_torque_nm, layout.gear(c))
+            .map_err(|e| bad(&e.to_string()))?;
+        let shift_j = weights.shift.cost_j(
+            g == a.gear,
+            stage.em2_kinetic_j[a.gear],
+            stage.em2_kinetic_j[g],
+        );
+        if g != a.gear {
+            a.shift_count += 1;
+        }
+        a.gear = g;
+        let dt = stage.dt_s;
+        let (t1, w1) = (p.em1.torque_nm, p.em1.speed_rad_s);
+        let (t2, w2) = (p.em2.torque_nm, p.em2.speed_rad_s);
+        let bound = stage.limit_bound;
+        let (sd, ss) = a
+            .sun
+            .pitting
+            .record(sun, t1, w1, dt, bound & Stage::SUN_FLANK);
+        let (pd, ps) = a
+            .pinion
+            .pitting
+            .record(pinion, t2, w2, dt, bound & Stage::PINION_FLANK);
+        let root =
+            |m: &mut Option<ModeAcc>, s: Option<&StepDamage>, t, w, bit| match (m.as_mut(), s) {
+                (Some(m), Some(s)) => m.record(s, t, w, dt, bound & bit).0,
+                _ => 0.0,
+            };
+        let sb = root(&mut a.sun.bending, sun_root, t1, w1, Stage::SUN_ROOT);
+        let pb = root(
+            &mut a.pinion.bending,
+            pinion_root,
+            t2,
+            w2,
+            Stage::PINION_ROOT,
+        );
+        a.deviation_sq += (sd - pd) * (sd - pd);
+        a.fatigue_term += entry.fatigue_sq;
+        if entry.over_limits != 0 {
+            a.overload_steps += 1;
+            a.max_overload = a.max_overload.max(stage.overload);
+        }
+        let loss_w = p.total_loss_w() - p.brake_loss_w;
+        a.battery += p.battery_power_w() * dt + shift_j;
+        a.wheel += p.wheel_power_w() * dt;
+        a.loss += loss_w * dt;
+        a.brake += p.brake_loss_w * dt;
+        a.aux += p.auxiliary_power_w * dt;
+        a.shift += shift_j;
+        Ok(StepRecord {
+            time_s: stage.time_s,
+            speed_m_s: stage.speed_m_s,
+            wheel_speed_rad_s: request.speed_rad_s,
+            wheel_torque_nm: request.torque_nm,
+            wheel_power_w: p.wheel_power_w(),
+            control: c,
+            gear: layout.gear(c).index(),
+            em1_torque_nm: p.em1.torque_nm,
+            em1_speed_rad_s: p.em1.speed_rad_s,
+            em2_torque_nm: p.em2.torque_nm,
+            em2_speed_rad_s: p.em2.speed_rad_s,
+            battery_power_w: p.battery_power_w(),
+            loss_power_w: loss_w,
+            brake_power_w: p.brake_loss_w,
+            auxiliary_power_w: p.auxiliary_power_w,
+            shift_energy_j: shift_j,
+            sun_stress_mpa: ss,
+            pinion_stress_mpa: ps,
+            sun_damage: sd,
+            pinion_damage: pd,
+            sun_bending_damage: sb,
+            pinion_bending_damage: pb,
+        })
+    }
+}
+
+/// What a result takes from its cycle.
+pub(crate) struct CycleInfo {
+    pub(crate) name: String,
+    pub(crate) distance_m: f64,
+    /// Time spent building stage tables, s.
+    pub(crate) tables_s: f64,
+    pub(crate) storage: crate::TableStorage,
+}
+
+impl CycleInfo {
+    fn of(tables: &StageTables) -> Self {
+        Self {
+            name: tables.cycle_name.clone(),
+            distance_m: tables.distance_m,
+            tables_s: tables.build_s,
+            storage: crate::TableStorage::Tables,
+        }
     }
 }
 
@@ -292,8 +355,8 @@ impl PartAcc {
 }
 
 /// Sums along one trajectory.
-struct Accumulator {
-    steps: Vec<StepRecord>,
+pub(crate) struct Accumulator {
+    pub(crate) steps: Vec<StepRecord>,
     gear: usize,
     battery: f64,
     wheel: f64,
@@ -311,7 +374,7 @@ struct Accumulator {
 }
 
 impl Accumulator {
-    fn new(ems: &Ems, steps: usize) -> Self {
+    pub(crate) fn new(ems: &Ems, steps: usize) -> Self {
         Self {
             steps: Vec::with_capacity(steps),
             gear: 0,
@@ -331,8 +394,13 @@ impl Accumulator {
         }
     }
 
-    fn finish(self, ems: &Ems, tables: &StageTables, run: &ControlSequence<'_>) -> EmsResult {
-        let distance_km = tables.distance_m / 1000.0;
+    pub(crate) fn finish(
+        self,
+        ems: &Ems,
+        info: &CycleInfo,
+        run: &ControlSequence<'_>,
+    ) -> EmsResult {
+        let distance_km = info.distance_m / 1000.0;
         let conventions = ems.settings.conventions;
         let flanks = conventions.flanks;
         let sun = self.sun.finish(ems.sun.name(), distance_km, flanks);
@@ -352,7 +420,7 @@ impl Accumulator {
         EmsResult {
             strategy: run.strategy,
             beta,
-            cycle: tables.cycle_name.clone(),
+            cycle: info.name.clone(),
             distance_km,
             steps: self.steps,
             energy_kwh,
@@ -384,10 +452,11 @@ impl Accumulator {
             overload_steps: self.overload_steps,
             max_overload: self.max_overload,
             runtime_s: run.runtime_s,
-            tables_s: tables.build_s,
+            tables_s: info.tables_s,
             evaluations: run.evaluations,
             fallbacks: 0,
             solve_times: None,
+            storage: info.storage,
             threads: match run.strategy {
                 StrategyKind::Dp | StrategyKind::DpAccumulated | StrategyKind::Mpc => {
                     ems.settings.resolved_threads()

@@ -21,6 +21,7 @@ mod ems;
 mod error;
 mod evaluate;
 mod greedy;
+mod memory;
 mod mix;
 mod model;
 mod mpc;
@@ -30,6 +31,7 @@ mod result;
 mod sensitivity;
 mod settings;
 mod strategy;
+mod streaming;
 mod tables;
 mod trips;
 
@@ -41,6 +43,10 @@ pub use controller::{Command, Speed4eController};
 pub use dp::DpSweep;
 pub use ems::Ems;
 pub use error::{EmsError, Shortfall};
+pub use memory::{
+    MemoryPlan, STREAMING_BLOCK, StorageChoice, TableStorage, cycle_bytes,
+    default_memory_budget_bytes, parse_bytes,
+};
 pub use mix::{Gap, MixPart, TripMix};
 pub use predicted::{StageForecastError, stage_forecast_error};
 pub use result::{
@@ -56,6 +62,7 @@ pub use settings::{
     miner_name, paper_beta, paper_betas, static_name,
 };
 pub use strategy::Strategy;
+pub use streaming::StepSink;
 
 /// The fatigue crate's conventions and failure modes, as the settings and results name them.
 pub use lifedrive_fatigue::{FailureMode, MinerRule, StaticConvention};

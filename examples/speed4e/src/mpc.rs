@@ -4,13 +4,13 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
-use lifedrive_ems::{Gap, MpcOptions, StageForecastError, TripMix, Weights, stage_forecast_error};
+use lifedrive_ems::{
+    Gap, MpcOptions, StageForecastError, Strategy, TripMix, Weights, stage_forecast_error,
+};
 use serde::Serialize;
 
 use crate::dp::{TripsReport, print_summary, trip_name, without_steps};
-use crate::study::{
-    BetaArgs, MpcSummary, PredictorArg, ProblemArgs, Summary, print_json, write_trajectory,
-};
+use crate::study::{BetaArgs, MpcSummary, PredictorArg, ProblemArgs, Summary, print_json};
 use crate::trips::{ems_for, over_trips, print_skipped};
 
 /// Arguments of `mpc`.
@@ -49,23 +49,29 @@ pub(crate) fn run(args: &Args) -> Result<()> {
         }
         return run_trips(args, beta, &options, &paths);
     }
-    let loaded = args.problem.load()?;
-    let r = loaded
-        .ems
-        .mpc(&loaded.tables, &Weights::beta(beta), &options)?;
-    if let Some(path) = &args.trajectory {
-        write_trajectory(path, &r)?;
-    }
-    let mut summary = MpcSummary::of(&r, &options, args.predictor, loaded.cycle.duration_s());
-    // The horizon's predicted stages are 1..m_p - 1 steps ahead.
-    let forecast = stage_forecast_error(
-        &loaded.ems,
-        &loaded.tables,
-        &options.prediction,
-        args.horizon.saturating_sub(1).max(1),
+    let loaded = args.problem.load_problem()?;
+    let (r, plan) = args.problem.run(
+        &loaded,
+        &Weights::beta(beta),
+        &Strategy::Mpc(options.clone()),
+        args.trajectory.as_deref(),
     )?;
-    summary.speed_rmse_m_s = Some(forecast.speed_m_s);
-    summary.wheel_torque_rmse_nm = Some(forecast.wheel_torque_nm);
+    let mut summary = MpcSummary::of(&r, &options, args.predictor, loaded.cycle.duration_s());
+    summary.base.memory = Some(plan);
+    // The horizon's predicted stages are 1..m_p - 1 steps ahead; the forecast error needs the
+    // recorded stages, so a streamed run (a cycle too long for its tables) goes without it.
+    if summary.base.memory.as_ref().map(|p| p.storage) == Some(lifedrive_ems::TableStorage::Tables)
+    {
+        let tables = loaded.ems.stage_tables(&loaded.cycle)?;
+        let forecast = stage_forecast_error(
+            &loaded.ems,
+            &tables,
+            &options.prediction,
+            args.horizon.saturating_sub(1).max(1),
+        )?;
+        summary.speed_rmse_m_s = Some(forecast.speed_m_s);
+        summary.wheel_torque_rmse_nm = Some(forecast.wheel_torque_nm);
+    }
     if args.json {
         print_json(&summary)
     } else {

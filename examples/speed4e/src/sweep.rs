@@ -55,7 +55,7 @@ pub(crate) fn beta_sweep(
 }
 
 pub(crate) fn run_beta(args: &BetaSweepArgs) -> Result<()> {
-    let loaded = args.problem.load()?;
+    let loaded = args.problem.load(lifedrive_ems::PAPER_BETA_COUNT)?;
     let sweep = beta_sweep(&loaded, args.quiet)?;
     let rows: Vec<&Swept<Summary>> = sweep.iter().map(|(_, s)| s).collect();
     if args.json {
