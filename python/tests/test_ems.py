@@ -35,7 +35,7 @@ def study(request):
 
 
 def cli(root, *args):
-    cmd = ["cargo", "run", "--quiet", "-p", "speed4e", "--"] + list(args)
+    cmd = ["cargo", "run", "--quiet", "--release", "-p", "speed4e", "--"] + list(args)
     out = subprocess.run(cmd, cwd=root, check=True, capture_output=True, text=True, env=os.environ)
     return json.loads(out.stdout)
 

@@ -61,7 +61,7 @@ def test_local_pool_equals_serial_to_the_last_digit(short_cycles, maps_dir, tmp_
 
 
 def cli(root, *args):
-    cmd = ["cargo", "run", "--quiet", "-p", "speed4e", "--"] + list(args)
+    cmd = ["cargo", "run", "--quiet", "--release", "-p", "speed4e", "--"] + list(args)
     out = subprocess.run(cmd, cwd=root, check=True, capture_output=True, text=True, env=os.environ)
     return json.loads(out.stdout)
 
