@@ -67,7 +67,8 @@ pub(crate) fn run(args: &Args) -> Result<()> {
             &loaded.ems,
             &tables,
             &options.prediction,
-            args.horizon.saturating_sub(1).max(1),
+            // No step ahead lies beyond the cycle (a horizon past it is cut to it).
+            args.horizon.saturating_sub(1).clamp(1, tables.len().max(1)),
         )?;
         summary.speed_rmse_m_s = Some(forecast.speed_m_s);
         summary.wheel_torque_rmse_nm = Some(forecast.wheel_torque_nm);
