@@ -386,7 +386,7 @@ pub(crate) fn run(args: &Args) -> Result<()> {
 }
 
 /// Pooled solve-time statistics of one row's runs, us.
-fn solve_us(runs: &[&EmsResult]) -> SolveUs {
+pub(crate) fn solve_us(runs: &[&EmsResult]) -> SolveUs {
     let stats: Vec<_> = runs.iter().filter_map(|r| r.solve_times).collect();
     let solves: usize = stats.iter().map(|s| s.solves).sum();
     let mean = if solves > 0 {

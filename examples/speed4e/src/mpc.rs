@@ -5,7 +5,8 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use lifedrive_ems::{
-    Gap, MpcOptions, StageForecastError, Strategy, TripMix, Weights, stage_forecast_error,
+    EmsResult, Gap, MpcOptions, StageForecastError, Strategy, TripMix, Weights,
+    stage_forecast_error,
 };
 use serde::Serialize;
 
@@ -161,28 +162,15 @@ fn run_trips(args: &Args, beta: f64, options: &MpcOptions, paths: &[PathBuf]) ->
     let dp_mix = TripMix::of(outcomes.done.iter().map(|(_, t)| &t.1))?;
     let forecasts: Vec<StageForecastError> =
         outcomes.done.iter().map(|(_, t)| t.2.clone()).collect();
-    let (solves, time) = outcomes.done.iter().fold((0usize, 0.0), |(n, s), (_, t)| {
-        let st = t.0.solve_times;
-        st.map_or((n, s), |st| {
-            (n + st.solves, s + st.mean_s * st.solves as f64)
-        })
-    });
-    let worst_p99 = outcomes
-        .done
-        .iter()
-        .filter_map(|(_, t)| t.0.solve_times.map(|s| s.p99_s))
-        .fold(0.0, f64::max);
+    let runs: Vec<&EmsResult> = outcomes.done.iter().map(|(_, t)| &t.0).collect();
+    let solve_us = crate::horizon::solve_us(&runs);
     let aggregate = MpcAggregate {
         gap_to_dp: Gap::between_mixes(&mpc_mix, &dp_mix),
         mpc: mpc_mix,
         dp: dp_mix,
         forecast: StageForecastError::pooled(&forecasts),
-        solve_time_us_mean: if solves > 0 {
-            time / solves as f64 * 1e6
-        } else {
-            0.0
-        },
-        solve_time_us_p99_worst_trip: worst_p99 * 1e6,
+        solve_time_us_mean: solve_us.mean,
+        solve_time_us_p99_worst_trip: solve_us.p99,
     };
     #[derive(Serialize)]
     struct Report {
