@@ -208,6 +208,89 @@ pub(crate) fn locate_small(
     Ok(c)
 }
 
+/// How the next stage's states are located for [`SmallCell`] interpolation: the general way
+/// ([`AnySmall`]) or, when every state axis is uniform, with the axes' parameters held in
+/// fixed-size arrays ([`UniformAxes`]), which saves the per-axis kind dispatch and loop.
+pub(crate) trait SmallLocator: Sync {
+    /// As [`locate_small`].
+    fn locate(&self, locs: &[AxisLoc], coords: &[f64], x: &[f64]) -> Result<SmallCell, Located>;
+}
+
+/// [`locate_small`] itself, for any mix of axis kinds.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct AnySmall;
+
+impl SmallLocator for AnySmall {
+    #[inline(always)]
+    fn locate(&self, locs: &[AxisLoc], coords: &[f64], x: &[f64]) -> Result<SmallCell, Located> {
+        locate_small(locs, coords, x)
+    }
+}
+
+/// `D` uniform state axes (and no other), located as [`axis_pos`] does, bit for bit.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct UniformAxes<const D: usize> {
+    lo: [f64; D],
+    inv_h: [f64; D],
+    last_tol: [f64; D],
+    n: [usize; D],
+    stride: [usize; D],
+}
+
+impl<const D: usize> UniformAxes<D> {
+    /// The axes of `locs` if there are exactly `D`, all uniform.
+    pub(crate) fn of(locs: &[AxisLoc]) -> Option<Self> {
+        if locs.len() != D || locs.iter().any(|l| l.kind != LocKind::Uniform) {
+            return None;
+        }
+        Some(Self {
+            lo: std::array::from_fn(|j| locs[j].lo),
+            inv_h: std::array::from_fn(|j| locs[j].inv_h),
+            last_tol: std::array::from_fn(|j| locs[j].last_tol),
+            n: std::array::from_fn(|j| locs[j].n),
+            stride: std::array::from_fn(|j| locs[j].stride),
+        })
+    }
+}
+
+impl<const D: usize> SmallLocator for UniformAxes<D> {
+    #[inline(always)]
+    fn locate(&self, _locs: &[AxisLoc], _coords: &[f64], x: &[f64]) -> Result<SmallCell, Located> {
+        let mut c = SmallCell {
+            base: 0,
+            m: 0,
+            s0: 0,
+            f0: 0.0,
+            s1: 0,
+            f1: 0.0,
+        };
+        let Some(x) = x.get(..D) else {
+            return Err(Located::Outside(0));
+        };
+        for j in 0..D {
+            let xj = x[j];
+            let t = (xj - self.lo[j]) * self.inv_h[j];
+            if !(t >= -TOL && t <= self.last_tol[j]) {
+                return Err(outside_or_nan(j, xj));
+            }
+            let i = t as i64;
+            let (i, f) = snap(i as usize, t - i as f64, self.n[j]);
+            c.base += i * self.stride[j];
+            if f > 0.0 {
+                if c.m == 0 {
+                    c.s0 = self.stride[j];
+                    c.f0 = f;
+                } else {
+                    c.s1 = self.stride[j];
+                    c.f1 = f;
+                }
+                c.m += 1;
+            }
+        }
+        Ok(c)
+    }
+}
+
 /// Multilinear interpolation over a [`SmallCell`].
 #[inline(always)]
 pub(crate) fn interp_small(v: &[f64], c: &SmallCell) -> f64 {
@@ -220,6 +303,25 @@ pub(crate) fn interp_small(v: &[f64], c: &SmallCell) -> f64 {
             let lo = g0 * v[b] + c.f0 * v[b + c.s0];
             let hi = g0 * v[b + c.s1] + c.f0 * v[b + c.s0 + c.s1];
             (1.0 - c.f1) * lo + c.f1 * hi
+        }
+    }
+}
+
+/// [`interp_small`] of two interleaved tables at once, lane by lane the same arithmetic.
+#[inline(always)]
+pub(crate) fn interp_small_pair(v: &[[f64; 2]], c: &SmallCell) -> [f64; 2] {
+    let b = c.base;
+    let lerp = |f: f64, a: [f64; 2], z: [f64; 2]| {
+        let g = 1.0 - f;
+        [g * a[0] + f * z[0], g * a[1] + f * z[1]]
+    };
+    match c.m {
+        0 => v[b],
+        1 => lerp(c.f0, v[b], v[b + c.s0]),
+        _ => {
+            let lo = lerp(c.f0, v[b], v[b + c.s0]);
+            let hi = lerp(c.f0, v[b + c.s1], v[b + c.s0 + c.s1]);
+            lerp(c.f1, lo, hi)
         }
     }
 }
@@ -515,5 +617,64 @@ mod tests {
         assert_eq!(cell.m, 3);
         assert!((interp(&v, &cell) - f(&q)).abs() < 1e-12);
         assert_eq!(nearest_node(&locs, &coords, &q), Some(6));
+    }
+
+    /// Queries on nodes, within the tolerance of nodes and bounds, inside cells and outside.
+    fn queries(n: usize) -> Vec<f64> {
+        let mut q = vec![-0.5, -1e-12, 1.0 + 1e-12, 1.5, f64::NAN, f64::INFINITY];
+        for i in 0..n {
+            let x = i as f64 / (n - 1) as f64;
+            q.extend([x, x + 1e-13, x - 1e-13, x + 0.37 / (n - 1) as f64]);
+        }
+        q
+    }
+
+    #[test]
+    fn uniform_locator_equals_the_general_one_bit_for_bit() {
+        let axes = [
+            Axis::uniform("a", 0.0, 1.0, 5).unwrap(),
+            Axis::uniform("b", 0.0, 1.0, 4).unwrap(),
+        ];
+        let (coords, locs) = stage(&axes);
+        let v: Vec<f64> = (0..20).map(|i| (i as f64 * 0.731).sin()).collect();
+        let l: Vec<f64> = (0..20).map(|i| (i as f64 * 0.377).cos() - 0.5).collect();
+        let pairs: Vec<[f64; 2]> = v.iter().zip(&l).map(|(&a, &b)| [a, b]).collect();
+        let two = UniformAxes::<2>::of(&locs).unwrap();
+        let (qa, qb) = (queries(5), queries(4));
+        let mut inside = 0;
+        for &a in &qa {
+            for &b in &qb {
+                let x = [a, b];
+                let want = locate_small(&locs, &coords, &x);
+                let got = two.locate(&locs, &coords, &x);
+                match (want, got) {
+                    (Ok(w), Ok(g)) => {
+                        inside += 1;
+                        assert_eq!(
+                            interp_small(&v, &w).to_bits(),
+                            interp_small(&v, &g).to_bits()
+                        );
+                        let [pv, pl] = interp_small_pair(&pairs, &g);
+                        assert_eq!(pv.to_bits(), interp_small(&v, &w).to_bits());
+                        assert_eq!(pl.to_bits(), interp_small(&l, &w).to_bits());
+                    }
+                    (Err(w), Err(g)) => assert_eq!(w, g, "at {x:?}"),
+                    (w, g) => panic!("at {x:?}: general {w:?}, uniform {g:?}"),
+                }
+            }
+        }
+        assert!(inside > 100);
+        let one = UniformAxes::<1>::of(&locs[..1]).unwrap();
+        for &a in &qa {
+            let (w, g) = (
+                locate_small(&locs[..1], &coords, &[a]),
+                one.locate(&[], &[], &[a]),
+            );
+            assert_eq!(
+                w.map(|c| interp_small(&v, &c).to_bits()),
+                g.map(|c| interp_small(&v, &c).to_bits())
+            );
+        }
+        assert!(UniformAxes::<1>::of(&locs).is_none());
     }
 }

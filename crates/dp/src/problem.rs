@@ -715,7 +715,14 @@ impl Problem {
         let per_stage_grid = grid_points * f + nx * (2 * f + 48);
         let grids = stages.saturating_add(1).saturating_mul(per_stage_grid);
         let control_table = controls * (nu * f + 4 + 1);
-        let stage_scratch = nodes * (4 + f + 1);
+        let continuous = self.states.iter().filter(|a| !a.is_categorical()).count();
+        // The level-set pass on small grids interleaves the next stage's values and levels.
+        let pairs = if self.constraint.is_level_set() && continuous <= 2 {
+            2 * f
+        } else {
+            0
+        };
+        let stage_scratch = nodes * (4 + f + 1 + pairs);
         let chunks = nodes.div_ceil(self.settings.chunk_nodes.max(1) as u64);
         let chunk_scratch = chunks * (nx * 4 + nu + 8) * f;
         // Two line points per stage (state, cost, control, flags) and the first nodes inside.

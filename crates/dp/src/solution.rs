@@ -1025,6 +1025,7 @@ impl<'a, M: Model> Solution<'a, M> {
             } else {
                 &[]
             },
+            pairs: None,
             last: k + 1 == h,
             terminal: self.terminal,
             line: s.lines.stages.get(k + 1),

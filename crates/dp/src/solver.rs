@@ -210,6 +210,9 @@ pub struct Solver<M: Model> {
     pub(crate) lines: Lines,
     /// The value substituted for an infinite cost-to-go: `inf` or the finite penalty.
     pub(crate) cap: f64,
+    /// Stage `k + 1`'s cost-to-go and level interleaved, node by node, for the level-set
+    /// backward pass on small grids: one load per corner serves both interpolations.
+    pairs: Vec<[f64; 2]>,
 }
 
 impl<M: Model> std::fmt::Debug for Solver<M> {
@@ -305,6 +308,11 @@ impl<M: Model> Solver<M> {
             Infeasibility::Finite { penalty } => penalty,
         };
         let fwd = Scratch::new(shape.nx);
+        let pairs = if level_set && shape.continuous <= 2 {
+            vec![[0.0; 2]; shape.nodes]
+        } else {
+            Vec::new()
+        };
         let lines = Lines {
             stages: if problem.constraint.boundary_line().is_some() {
                 vec![LineStage::default(); stages]
@@ -333,6 +341,7 @@ impl<M: Model> Solver<M> {
             lines,
             pool,
             cap,
+            pairs,
         })
     }
 
@@ -352,7 +361,8 @@ impl<M: Model> Solver<M> {
             + c.ok.len()
             + c.feasible.capacity() * 4
             + (self.chunks.len() + 1) * (std::mem::size_of::<Scratch>() + 2 * self.shape.nx * f)
-            + self.lines.stages.len() * std::mem::size_of::<LineStage>();
+            + self.lines.stages.len() * std::mem::size_of::<LineStage>()
+            + self.pairs.len() * 2 * f;
         bytes as u64
     }
 
@@ -784,6 +794,14 @@ impl<M: Model> Solver<M> {
         } else {
             (&mut self.tables.stage_level, &[])
         };
+        let pairs = if level_set && !self.pairs.is_empty() {
+            for ((p, &v), &l) in self.pairs.iter_mut().zip(next_v).zip(next_l) {
+                *p = [v, l];
+            }
+            Some(&self.pairs[..])
+        } else {
+            None
+        };
         let job = Job {
             v: cur_v,
             l: cur_l,
@@ -798,6 +816,7 @@ impl<M: Model> Solver<M> {
             coords: next_coords,
             v: next_v,
             l: next_l,
+            pairs,
             last: k + 1 == h,
             terminal,
             line: self.lines.stages.get(k + 1),
@@ -1008,6 +1027,8 @@ pub(crate) struct NextTables<'a> {
     pub(crate) coords: &'a [f64],
     pub(crate) v: &'a [f64],
     pub(crate) l: &'a [f64],
+    /// `v` and `l` interleaved (the backward level-set pass on small grids only).
+    pub(crate) pairs: Option<&'a [[f64; 2]]>,
     /// Stage `k` is the last of the solve: `k + 1` is the final stage.
     pub(crate) last: bool,
     pub(crate) terminal: &'a dyn TerminalCost,
@@ -1036,26 +1057,50 @@ pub(crate) fn dispatch<M: Model, R: StageRun<M>>(
         };
         run_with(level_set, run, env, &next)
     } else {
-        let next = InterpNext {
-            locs: t.locs,
-            coords: t.coords,
-            v: t.v,
-            l: t.l,
-            small: shape.continuous <= 2,
-            renormalise: problem.settings.infinite_corners == InfiniteCorners::Renormalise,
-            exact_level: t.last.then_some(&problem.constraint),
-        };
-        match t.line {
-            Some(line) => {
-                let next = BoundaryNext {
-                    inner: next,
-                    v: t.v,
-                    line,
-                };
-                run.run::<_, false>(env, &next)
-            }
-            None => run_with(level_set, run, env, &next),
+        // The locator is chosen once per stage, so that each is monomorphised into the loop.
+        if shape.continuous > 2 {
+            interp_run(
+                level_set,
+                run,
+                env,
+                InterpNext::of(problem, t, None::<grid::AnySmall>),
+                t,
+            )
+        } else if let Some(u) = grid::UniformAxes::<1>::of(t.locs) {
+            interp_run(level_set, run, env, InterpNext::of(problem, t, Some(u)), t)
+        } else if let Some(u) = grid::UniformAxes::<2>::of(t.locs) {
+            interp_run(level_set, run, env, InterpNext::of(problem, t, Some(u)), t)
+        } else {
+            interp_run(
+                level_set,
+                run,
+                env,
+                InterpNext::of(problem, t, Some(grid::AnySmall)),
+                t,
+            )
         }
+    }
+}
+
+/// Runs `run` against the interpolated tables, through the boundary lines where there are.
+#[inline(always)]
+fn interp_run<M: Model, R: StageRun<M>, L: grid::SmallLocator>(
+    level_set: bool,
+    run: R,
+    env: &StageEnv<'_, M>,
+    next: InterpNext<'_, L>,
+    t: &NextTables<'_>,
+) -> R::Out {
+    match t.line {
+        Some(line) => {
+            let next = BoundaryNext {
+                inner: next,
+                v: t.v,
+                line,
+            };
+            run.run::<_, false>(env, &next)
+        }
+        None => run_with(level_set, run, env, &next),
     }
 }
 
@@ -1101,20 +1146,36 @@ pub(crate) fn clamp_into(locs: &[AxisLoc], xn: &mut [f64]) -> bool {
 }
 
 /// Interpolation in the stored tables of stage `k + 1`.
-pub(crate) struct InterpNext<'a> {
+pub(crate) struct InterpNext<'a, L> {
     pub(crate) locs: &'a [AxisLoc],
     pub(crate) coords: &'a [f64],
     pub(crate) v: &'a [f64],
     pub(crate) l: &'a [f64],
-    /// At most two continuous state axes: use the register-only path.
-    pub(crate) small: bool,
+    /// At most two continuous state axes: the register-only path with this locator.
+    pub(crate) locator: Option<L>,
+    /// `v` and `l` interleaved, when there is a locator and the level is interpolated.
+    pub(crate) pairs: Option<&'a [[f64; 2]]>,
     /// [`InfiniteCorners::Renormalise`](crate::InfiniteCorners::Renormalise).
     pub(crate) renormalise: bool,
     /// The final stage with [`TerminalEval::GridTable`]: the level is the target's, exactly.
     pub(crate) exact_level: Option<&'a FinalConstraint>,
 }
 
-impl InterpNext<'_> {
+impl<'a, L> InterpNext<'a, L> {
+    /// The evaluator of the tables `t`, locating with `locator` (`None`: the general path).
+    fn of(problem: &'a Problem, t: &NextTables<'a>, locator: Option<L>) -> Self {
+        Self {
+            locs: t.locs,
+            coords: t.coords,
+            v: t.v,
+            l: t.l,
+            pairs: if t.last { None } else { t.pairs },
+            locator,
+            renormalise: problem.settings.infinite_corners == InfiniteCorners::Renormalise,
+            exact_level: t.last.then_some(&problem.constraint),
+        }
+    }
+
     #[inline(always)]
     fn level<const LS: bool>(&self, xn: &[f64], interp: impl FnOnce(&[f64]) -> f64) -> f64 {
         if !LS {
@@ -1127,14 +1188,22 @@ impl InterpNext<'_> {
     }
 }
 
-impl NextValue for InterpNext<'_> {
+impl<L: grid::SmallLocator> NextValue for InterpNext<'_, L> {
     #[inline(always)]
     fn eval<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next {
-        if self.small {
-            return match grid::locate_small(self.locs, self.coords, xn) {
+        if let Some(locator) = &self.locator {
+            return match locator.locate(self.locs, self.coords, xn) {
                 Ok(c) => {
-                    let mut v = grid::interp_small(self.v, &c);
-                    let mut l = self.level::<LS>(xn, |t| grid::interp_small(t, &c));
+                    let (mut v, mut l) = match self.pairs {
+                        Some(pairs) if LS => {
+                            let [v, l] = grid::interp_small_pair(pairs, &c);
+                            (v, l)
+                        }
+                        _ => (
+                            grid::interp_small(self.v, &c),
+                            self.level::<LS>(xn, |t| grid::interp_small(t, &c)),
+                        ),
+                    };
                     // The rare path: only queries touching an infeasible corner get here.
                     if self.renormalise && (v == f64::INFINITY || l == f64::INFINITY) {
                         v = c.interp_finite(self.v);
@@ -1236,13 +1305,13 @@ pub(crate) fn best_control<M: Model, N: NextValue, const LS: bool>(
     nan: &mut Option<NanInfo>,
     node: usize,
 ) -> Best {
-    let nu = env.nu;
     let dpm = LS && env.dpm_level_set;
     let mut best = if LS && !dpm { f64::INFINITY } else { env.cap };
     let mut arg = NONE;
     let mut min_l = f64::INFINITY;
     let mut arg_l = NONE;
     let mut val_l = f64::INFINITY;
+    let nu = env.nu;
     for &c in env.feasible {
         let ci = c as usize;
         let u = &env.u[ci * nu..ci * nu + nu];
@@ -1399,7 +1468,9 @@ impl<M: Model> StageRun<M> for Job<'_> {
         let chunk = self.chunk;
         let body = |(ci, (((v, l), p), sc)): ChunkItem<'_>| {
             let first = ci * chunk;
-            let Scratch { x, xn, cell, nan } = sc;
+            let Scratch {
+                x, cell, nan, xn, ..
+            } = sc;
             for (i, ((vo, lo), po)) in v.iter_mut().zip(l.iter_mut()).zip(p.iter_mut()).enumerate()
             {
                 let node = first + i;
