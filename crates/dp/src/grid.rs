@@ -267,8 +267,7 @@ impl<const D: usize> SmallLocator for UniformAxes<D> {
         let Some(x) = x.get(..D) else {
             return Err(Located::Outside(0));
         };
-        for j in 0..D {
-            let xj = x[j];
+        for (j, &xj) in x.iter().enumerate() {
             let t = (xj - self.lo[j]) * self.inv_h[j];
             if !(t >= -TOL && t <= self.last_tol[j]) {
                 return Err(outside_or_nan(j, xj));

@@ -26,7 +26,9 @@ mod solver;
 pub use axis::{Axis, AxisKind};
 pub use error::DpError;
 pub use line::LinePoint;
-pub use model::{Model, NoObserver, NoTerminalCost, Observer, Progress, TerminalCost};
+pub use model::{
+    ControlBlock, Model, NoObserver, NoTerminalCost, Observer, Progress, TerminalCost,
+};
 pub use problem::{
     BoundaryLine, FinalConstraint, Infeasibility, InfiniteCorners, LevelSetVariant, LineGrid,
     LineMethod, MemoryEstimate, Problem, Settings, Storage, TargetBox, TerminalEval,

@@ -54,6 +54,39 @@ pub trait Model: Sync {
         x_next: &mut [f64],
     ) -> Option<f64>;
 
+    /// `true`: the engine calls [`Model::step_block`] instead of [`Model::step`] in its
+    /// minimisations. The default `false` keeps the per-control loop, which is the faster one
+    /// for a model with nothing to share between the controls at a state.
+    const STEP_BLOCKS: bool = false;
+
+    /// [`Model::step`] for a block of controls at one state, DPM's way of calling a model on
+    /// many points at once: write control `j`'s next state into
+    /// `x_next[j * x.len()..(j + 1) * x.len()]` and its cost into `costs[j]` (`+inf` if
+    /// infeasible, as `step`'s `None`).
+    ///
+    /// The default calls `step` once per control. Override it when a term depends only on the
+    /// state (a battery's open-circuit voltage and resistance at this state of charge): compute
+    /// it once per call instead of once per control, and set [`Model::STEP_BLOCKS`]. The
+    /// backward pass and the value-based forward step then call only this; the results must
+    /// equal `step`'s bit for bit (forward simulations still call `step`).
+    fn step_block(
+        &self,
+        stage: usize,
+        x: &[f64],
+        input: &Self::Input,
+        controls: &ControlBlock<'_, Self::StageData>,
+        x_next: &mut [f64],
+        costs: &mut [f64],
+    ) {
+        let nx = x.len();
+        for (j, (u, data)) in controls.iter().enumerate() {
+            let xn = &mut x_next[j * nx..(j + 1) * nx];
+            costs[j] = self
+                .step(stage, x, u, input, data, xn)
+                .unwrap_or(f64::INFINITY);
+        }
+    }
+
     /// Per-stage bounds of the continuous state axes at stage `stage` (`0..=N`).
     ///
     /// `lo` and `hi` arrive filled with each axis' own bounds; overwrite the entries of the axes
@@ -114,6 +147,57 @@ pub trait Model: Sync {
         signals: &mut [f64],
     ) {
         let _ = (stage, x, u, input, data, signals);
+    }
+}
+
+/// The controls of one [`Model::step_block`] call: their values and their stage data
+/// ([`Model::prepare`]'s), in the engine's fixed control order.
+#[derive(Debug, Clone, Copy)]
+pub struct ControlBlock<'a, D> {
+    indices: &'a [u32],
+    u: &'a [f64],
+    nu: usize,
+    data: &'a [D],
+}
+
+impl<'a, D> ControlBlock<'a, D> {
+    /// The controls `indices` of the table `u` (`nu` values per control, control `c` at
+    /// `u[c * nu..(c + 1) * nu]`) with their stage data `data[c]`: for testing a model's
+    /// [`Model::step_block`] against its [`Model::step`]. `None` if `u` and `data` do not hold
+    /// the same number of controls or an index is out of range.
+    pub fn new(indices: &'a [u32], u: &'a [f64], nu: usize, data: &'a [D]) -> Option<Self> {
+        let fits = u.len() == nu.checked_mul(data.len())?
+            && indices.iter().all(|&c| (c as usize) < data.len());
+        fits.then(|| Self::of_stage(indices, u, nu, data))
+    }
+
+    /// [`ControlBlock::new`] for the engine's own tables, which are consistent by construction.
+    pub(crate) fn of_stage(indices: &'a [u32], u: &'a [f64], nu: usize, data: &'a [D]) -> Self {
+        Self {
+            indices,
+            u,
+            nu,
+            data,
+        }
+    }
+
+    /// Number of controls in the block.
+    pub fn len(&self) -> usize {
+        self.indices.len()
+    }
+
+    /// `true` if the block has no control.
+    pub fn is_empty(&self) -> bool {
+        self.indices.is_empty()
+    }
+
+    /// Each control's values (one per control axis) and stage data, in order.
+    pub fn iter(&self) -> impl Iterator<Item = (&'a [f64], &'a D)> + '_ {
+        let (u, nu, data) = (self.u, self.nu, self.data);
+        self.indices.iter().map(move |&c| {
+            let c = c as usize;
+            (&u[c * nu..c * nu + nu], &data[c])
+        })
     }
 }
 

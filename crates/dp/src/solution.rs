@@ -1033,6 +1033,7 @@ impl<'a, M: Model> Solution<'a, M> {
         let point = Point {
             x,
             xn: &mut sc.xn,
+            block: &mut sc.block,
             cell: &mut sc.cell,
             nan: &mut nan,
         };
@@ -1225,6 +1226,7 @@ impl<'a, M: Model> Solution<'a, M> {
 struct Point<'p> {
     x: &'p [f64],
     xn: &'p mut [f64],
+    block: &'p mut solver::Block,
     cell: &'p mut Cell,
     nan: &'p mut Option<solver::NanInfo>,
 }
@@ -1237,6 +1239,7 @@ impl<M: Model> StageRun<M> for Point<'_> {
             next,
             self.x,
             self.xn,
+            self.block,
             self.cell,
             self.nan,
             usize::MAX,

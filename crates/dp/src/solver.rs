@@ -9,7 +9,7 @@ use crate::line::{BoundaryNext, LineEnv, LineStage, Lines};
 use crate::policy::{NONE, PolicyStore};
 use crate::problem::MAX_INDEX;
 use crate::{
-    Axis, DpError, FinalConstraint, Infeasibility, InfiniteCorners, LevelSetVariant,
+    Axis, ControlBlock, DpError, FinalConstraint, Infeasibility, InfiniteCorners, LevelSetVariant,
     MemoryEstimate, Model, NoObserver, Observer, Problem, Progress, Solution, Storage,
     TerminalCost, TerminalEval,
 };
@@ -121,17 +121,44 @@ pub(crate) struct Scratch {
     pub(crate) xn: Vec<f64>,
     pub(crate) cell: Cell,
     pub(crate) nan: Option<NanInfo>,
+    pub(crate) block: Block,
 }
 
 impl Scratch {
-    pub(crate) fn new(nx: usize) -> Self {
+    /// The scratch of states with `nx` axes, with [`Block`] buffers if `blocks`.
+    pub(crate) fn new(nx: usize, blocks: bool) -> Self {
         Self {
             x: vec![0.0; nx],
             xn: vec![0.0; nx],
             cell: Cell::default(),
             nan: None,
+            block: if blocks {
+                Block {
+                    xn: vec![0.0; BLOCK * nx],
+                    costs: vec![0.0; BLOCK],
+                }
+            } else {
+                Block::default()
+            },
         }
     }
+
+    /// Bytes held by its buffers.
+    fn bytes(&self) -> usize {
+        (self.x.len() + self.xn.len() + self.block.xn.len() + self.block.costs.len())
+            * std::mem::size_of::<f64>()
+            + std::mem::size_of::<Self>()
+    }
+}
+
+/// Controls per [`Model::step_block`] call.
+pub(crate) const BLOCK: usize = 32;
+
+/// The next states and costs of one [`Model::step_block`] call.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Block {
+    pub(crate) xn: Vec<f64>,
+    pub(crate) costs: Vec<f64>,
 }
 
 /// Cost-to-go, level-set and policy tables.
@@ -302,12 +329,14 @@ impl<M: Model> Solver<M> {
             },
         };
         let n_chunks = shape.nodes.div_ceil(problem.settings.chunk_nodes);
-        let chunks = (0..n_chunks).map(|_| Scratch::new(shape.nx)).collect();
+        let chunks = (0..n_chunks)
+            .map(|_| Scratch::new(shape.nx, M::STEP_BLOCKS))
+            .collect();
         let cap = match problem.settings.infeasibility {
             Infeasibility::Infinite => f64::INFINITY,
             Infeasibility::Finite { penalty } => penalty,
         };
-        let fwd = Scratch::new(shape.nx);
+        let fwd = Scratch::new(shape.nx, M::STEP_BLOCKS);
         let pairs = if level_set && shape.continuous <= 2 {
             vec![[0.0; 2]; shape.nodes]
         } else {
@@ -360,7 +389,8 @@ impl<M: Model> Solver<M> {
             + c.data.len() * std::mem::size_of::<M::StageData>()
             + c.ok.len()
             + c.feasible.capacity() * 4
-            + (self.chunks.len() + 1) * (std::mem::size_of::<Scratch>() + 2 * self.shape.nx * f)
+            + self.chunks.iter().map(Scratch::bytes).sum::<usize>()
+            + self.fwd.bytes()
             + self.lines.stages.len() * std::mem::size_of::<LineStage>()
             + self.pairs.len() * 2 * f;
         bytes as u64
@@ -1295,43 +1325,104 @@ pub(crate) struct Best {
 
 /// Bellman's minimisation at state `x` (level-set variant if `LS`): fixed control order, strict
 /// `<`, so ties go to the lowest control index and the result does not depend on threads.
+///
+/// `xn` holds one next state; `block` the next states and costs of a [`Model::step_block`]
+/// call (used only by models that opt in with [`Model::STEP_BLOCKS`]).
 #[inline]
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn best_control<M: Model, N: NextValue, const LS: bool>(
     env: &StageEnv<'_, M>,
     next: &N,
     x: &[f64],
     xn: &mut [f64],
+    block: &mut Block,
     cell: &mut Cell,
     nan: &mut Option<NanInfo>,
     node: usize,
 ) -> Best {
     let dpm = LS && env.dpm_level_set;
-    let mut best = if LS && !dpm { f64::INFINITY } else { env.cap };
-    let mut arg = NONE;
-    let mut min_l = f64::INFINITY;
-    let mut arg_l = NONE;
-    let mut val_l = f64::INFINITY;
+    let mut sel = Selection::new(if LS && !dpm { f64::INFINITY } else { env.cap });
     let nu = env.nu;
-    for &c in env.feasible {
+    if M::STEP_BLOCKS {
+        let nx = x.len();
+        for controls in env.feasible.chunks(BLOCK) {
+            let n = controls.len();
+            let (Some(xs), Some(costs)) = (block.xn.get_mut(..n * nx), block.costs.get_mut(..n))
+            else {
+                break;
+            };
+            let controls_block = ControlBlock::of_stage(controls, env.u, nu, env.data);
+            env.model
+                .step_block(env.stage, x, env.input, &controls_block, xs, costs);
+            for (j, (&c, &cost)) in controls.iter().zip(costs.iter()).enumerate() {
+                let xn = &mut xs[j * nx..(j + 1) * nx];
+                sel.consider::<M, N, LS>(env, next, c, Some(cost), xn, cell, nan, node, dpm);
+            }
+        }
+    } else {
+        for &c in env.feasible {
+            let ci = c as usize;
+            let u = &env.u[ci * nu..ci * nu + nu];
+            let cost = env
+                .model
+                .step(env.stage, x, u, env.input, &env.data[ci], xn);
+            sel.consider::<M, N, LS>(env, next, c, cost, xn, cell, nan, node, dpm);
+        }
+    }
+    sel.finish::<LS>(dpm, env.cap)
+}
+
+/// The running minimum of [`best_control`], and the control closest to the target.
+struct Selection {
+    best: f64,
+    arg: u32,
+    min_l: f64,
+    arg_l: u32,
+    val_l: f64,
+}
+
+impl Selection {
+    #[inline(always)]
+    fn new(best: f64) -> Self {
+        Self {
+            best,
+            arg: NONE,
+            min_l: f64::INFINITY,
+            arg_l: NONE,
+            val_l: f64::INFINITY,
+        }
+    }
+
+    /// Control `c` with stage cost `cost` (`None` or `+inf`: infeasible) and next state `xn`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn consider<M: Model, N: NextValue, const LS: bool>(
+        &mut self,
+        env: &StageEnv<'_, M>,
+        next: &N,
+        c: u32,
+        cost: Option<f64>,
+        xn: &mut [f64],
+        cell: &mut Cell,
+        nan: &mut Option<NanInfo>,
+        node: usize,
+        dpm: bool,
+    ) {
         let ci = c as usize;
-        let u = &env.u[ci * nu..ci * nu + nu];
-        let cost = env
-            .model
-            .step(env.stage, x, u, env.input, &env.data[ci], xn);
         let cost = match cost {
             Some(cost) if is_bad(cost) => {
                 record_nan(nan, node, ci, NanOutput::Cost, cost);
-                continue;
+                return;
             }
             Some(cost) if cost < f64::INFINITY => cost,
             _ => {
                 // DPM: a model-infeasible control has the level MyInf.
-                if dpm && env.cap < min_l {
-                    min_l = env.cap;
-                    arg_l = c;
-                    val_l = env.cap;
+                if dpm && env.cap < self.min_l {
+                    self.min_l = env.cap;
+                    self.arg_l = c;
+                    self.val_l = env.cap;
                 }
-                continue;
+                return;
             }
         };
         let (vn, ln) = match next.eval::<LS>(xn, cell) {
@@ -1340,13 +1431,13 @@ pub(crate) fn best_control<M: Model, N: NextValue, const LS: bool>(
                 // DPM: infeasible for the cost, but its level is looked up clamped.
                 if dpm
                     && let Some((v, l)) = next.eval_clamped(xn, cell)
-                    && l < min_l
+                    && l < self.min_l
                 {
-                    min_l = l;
-                    arg_l = c;
-                    val_l = env.cap + v;
+                    self.min_l = l;
+                    self.arg_l = c;
+                    self.val_l = env.cap + v;
                 }
-                continue;
+                return;
             }
             Next::Nan(o, value) => {
                 let value = match o {
@@ -1354,66 +1445,78 @@ pub(crate) fn best_control<M: Model, N: NextValue, const LS: bool>(
                     _ => value,
                 };
                 record_nan(nan, node, ci, o, value);
-                continue;
+                return;
             }
         };
         let total = cost + vn;
         if dpm {
             // DPM: the minimum over all controls of Q cut at MyInf, first minimum on ties.
             let q = total.min(env.cap);
-            if q < best {
-                best = q;
-                arg = c;
+            if q < self.best {
+                self.best = q;
+                self.arg = c;
             }
-            if ln < min_l {
-                min_l = ln;
-                arg_l = c;
-                val_l = total;
+            if ln < self.min_l {
+                self.min_l = ln;
+                self.arg_l = c;
+                self.val_l = total;
             }
         } else if LS {
             if total == f64::INFINITY {
-                continue;
+                return;
             }
-            if ln <= 0.0 && total < best {
-                best = total;
-                arg = c;
+            if ln <= 0.0 && total < self.best {
+                self.best = total;
+                self.arg = c;
             }
-            if ln < min_l {
-                min_l = ln;
-                arg_l = c;
-                val_l = total;
+            if ln < self.min_l {
+                self.min_l = ln;
+                self.arg_l = c;
+                self.val_l = total;
             }
-        } else if total < best {
-            best = total;
-            arg = c;
+        } else if total < self.best {
+            self.best = total;
+            self.arg = c;
         }
     }
-    if dpm {
-        // Where the target is out of reach, the (uncut) cost of the control closest to it.
-        if min_l > 0.0 && arg_l != NONE {
-            best = val_l;
-            arg = arg_l;
-        }
-        Best {
-            value: best,
-            level: min_l,
-            control: arg,
-        }
-    } else if LS {
-        if arg == NONE && arg_l != NONE {
-            best = val_l;
-            arg = arg_l;
-        }
-        Best {
-            value: best.min(env.cap),
-            level: min_l,
-            control: arg,
-        }
-    } else {
-        Best {
-            value: best,
-            level: 0.0,
-            control: arg,
+
+    /// The minimisation's result.
+    #[inline(always)]
+    fn finish<const LS: bool>(self, dpm: bool, cap: f64) -> Best {
+        let Self {
+            mut best,
+            mut arg,
+            min_l,
+            arg_l,
+            val_l,
+        } = self;
+        if dpm {
+            // Where the target is out of reach, the (uncut) cost of the control closest to it.
+            if min_l > 0.0 && arg_l != NONE {
+                best = val_l;
+                arg = arg_l;
+            }
+            Best {
+                value: best,
+                level: min_l,
+                control: arg,
+            }
+        } else if LS {
+            if arg == NONE && arg_l != NONE {
+                best = val_l;
+                arg = arg_l;
+            }
+            Best {
+                value: best.min(cap),
+                level: min_l,
+                control: arg,
+            }
+        } else {
+            Best {
+                value: best,
+                level: 0.0,
+                control: arg,
+            }
         }
     }
 }
@@ -1469,13 +1572,17 @@ impl<M: Model> StageRun<M> for Job<'_> {
         let body = |(ci, (((v, l), p), sc)): ChunkItem<'_>| {
             let first = ci * chunk;
             let Scratch {
-                x, cell, nan, xn, ..
+                x,
+                cell,
+                nan,
+                xn,
+                block,
             } = sc;
             for (i, ((vo, lo), po)) in v.iter_mut().zip(l.iter_mut()).zip(p.iter_mut()).enumerate()
             {
                 let node = first + i;
                 grid::node_state(env.locs, env.coords, node, x);
-                let b = best_control::<M, N, LS>(env, next, x, xn, cell, nan, node);
+                let b = best_control::<M, N, LS>(env, next, x, xn, block, cell, nan, node);
                 *vo = b.value;
                 *lo = b.level;
                 *po = b.control;

@@ -289,3 +289,40 @@ fn the_lines_bracket_every_constraint_meeting_trajectory() {
     assert_eq!((lo.state, hi.state), (0.55, 0.56));
     assert!(lines[0][0].0.state < 0.55 && lines[0][0].1.state > 0.56);
 }
+
+#[test]
+fn the_block_step_equals_the_per_split_step_bit_for_bit() {
+    use lifedrive_dp::{ControlBlock, Model};
+    let cycle = jn1015();
+    let p = problem(61, 21).unwrap();
+    let splits: Vec<f64> = p.controls()[0].points().to_vec();
+    let mut checked = 0;
+    for w in cycle.iter().step_by(37) {
+        let mut data = Vec::new();
+        let mut values = Vec::new();
+        for &u in &splits {
+            let mut d = Default::default();
+            if Hev.prepare(0, &[u], w, &mut d) {
+                data.push(d);
+                values.push(u);
+            }
+        }
+        let indices: Vec<u32> = (0..data.len() as u32).collect();
+        for soc in [0.40, 0.5123, 0.55, 0.6, 0.7] {
+            let mut x_next = vec![f64::NAN; data.len()];
+            let mut costs = vec![f64::NAN; data.len()];
+            let block = ControlBlock::new(&indices, &values, 1, &data).unwrap();
+            Hev.step_block(0, &[soc], w, &block, &mut x_next, &mut costs);
+            for (j, d) in data.iter().enumerate() {
+                let mut xn = [f64::NAN];
+                let want = Hev.step(0, &[soc], &[values[j]], w, d, &mut xn);
+                assert_eq!(want.unwrap_or(f64::INFINITY).to_bits(), costs[j].to_bits());
+                if want.is_some() {
+                    assert_eq!(xn[0].to_bits(), x_next[j].to_bits());
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked > 100, "{checked}");
+}

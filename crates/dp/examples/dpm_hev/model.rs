@@ -4,7 +4,7 @@
 //! written down in the crate's "For DPM users" section; shared by the `dpm_hev` example and the
 //! `tests/dpm_hev.rs` integration test.
 
-use lifedrive_dp::{Axis, DpError, Model, Problem, TargetBox};
+use lifedrive_dp::{Axis, ControlBlock, DpError, Model, Problem, TargetBox};
 
 /// One sample of the cycle: speed (m/s), acceleration (m/s²) and the prescribed gear (1..5).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -191,11 +191,34 @@ impl Hev {
     /// Battery current (A) at state of charge `soc` for the motor's electrical power, or `None`
     /// if the battery cannot deliver it or the current exceeds its limit.
     pub(crate) fn current(&self, soc: f64, pm: f64) -> Option<f64> {
-        let voc = lx(&SB, &VOC, soc);
+        Battery::at(soc).current(pm)
+    }
+}
+
+/// The battery's state-of-charge-dependent terms: computed once per state by
+/// [`Model::step_block`], for all the splits at that state.
+struct Battery {
+    voc: f64,
+    r_dis: f64,
+    r_chg: f64,
+}
+
+impl Battery {
+    fn at(soc: f64) -> Self {
+        Self {
+            voc: lx(&SB, &VOC, soc),
+            r_dis: lx(&SB, &R_DIS, soc),
+            r_chg: lx(&SB, &R_CHG, soc),
+        }
+    }
+
+    /// [`Hev::current`] at this state of charge.
+    fn current(&self, pm: f64) -> Option<f64> {
+        let voc = self.voc;
         let (r, eta_c, limit) = if pm > 0.0 {
-            (lx(&SB, &R_DIS, soc), 1.0, 100.0)
+            (self.r_dis, 1.0, 100.0)
         } else {
-            (lx(&SB, &R_CHG, soc), 0.9, 125.0)
+            (self.r_chg, 0.9, 125.0)
         };
         let disc = voc * voc - 4.0 * r * pm;
         if disc < 0.0 {
@@ -230,6 +253,36 @@ impl Model for Hev {
         x_next: &mut [f64],
     ) -> Option<f64> {
         self.advance(x[0], d, x_next).map(|(fuel, _)| fuel)
+    }
+
+    // The battery's terms depend on the state only: once per state, not once per split.
+    const STEP_BLOCKS: bool = true;
+
+    fn step_block(
+        &self,
+        _k: usize,
+        x: &[f64],
+        _w: &Sample,
+        controls: &ControlBlock<'_, Split>,
+        x_next: &mut [f64],
+        costs: &mut [f64],
+    ) {
+        let soc = x[0];
+        let battery = Battery::at(soc);
+        for ((d, xn), cost) in controls
+            .iter()
+            .map(|(_, d)| d)
+            .zip(x_next.iter_mut())
+            .zip(costs.iter_mut())
+        {
+            *cost = match battery.current(d.motor_power_w) {
+                Some(ib) => {
+                    *xn = soc - ib / CAPACITY_AS;
+                    d.fuel_kg_s
+                }
+                None => f64::INFINITY,
+            };
+        }
     }
 
     fn step_and_record(
