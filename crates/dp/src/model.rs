@@ -191,6 +191,13 @@ impl<'a, D> ControlBlock<'a, D> {
         self.indices.is_empty()
     }
 
+    /// Each control's stage data, in order (cheaper than [`ControlBlock::iter`] for a model
+    /// whose `prepare` kept all it needs of the control).
+    pub fn stage_data(&self) -> impl Iterator<Item = &'a D> + '_ {
+        let data = self.data;
+        self.indices.iter().map(move |&c| &data[c as usize])
+    }
+
     /// Each control's values (one per control axis) and stage data, in order.
     pub fn iter(&self) -> impl Iterator<Item = (&'a [f64], &'a D)> + '_ {
         let (u, nu, data) = (self.u, self.nu, self.data);

@@ -125,5 +125,6 @@ fn a_control_block_checks_its_tables() {
     let block = ControlBlock::new(&[2, 0], &u, 1, &data).unwrap();
     let values: Vec<f64> = block.iter().map(|(u, _)| u[0]).collect();
     assert_eq!(values, [1.0, 0.0]);
+    assert_eq!(block.stage_data().count(), 2);
     assert_eq!(block.len(), 2);
 }

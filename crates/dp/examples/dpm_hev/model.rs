@@ -270,8 +270,7 @@ impl Model for Hev {
         let soc = x[0];
         let battery = Battery::at(soc);
         for ((d, xn), cost) in controls
-            .iter()
-            .map(|(_, d)| d)
+            .stage_data()
             .zip(x_next.iter_mut())
             .zip(costs.iter_mut())
         {
