@@ -1340,7 +1340,28 @@ pub(crate) fn best_control<M: Model, N: NextValue, const LS: bool>(
     nan: &mut Option<NanInfo>,
     node: usize,
 ) -> Best {
-    let dpm = LS && env.dpm_level_set;
+    // DPM's variant is resolved here, once per state, so that the loop carries only one.
+    if LS && env.dpm_level_set {
+        minimise::<M, N, LS, true>(env, next, x, xn, block, cell, nan, node)
+    } else {
+        minimise::<M, N, LS, false>(env, next, x, xn, block, cell, nan, node)
+    }
+}
+
+/// [`best_control`] with DPM's level-set variant fixed at compile time.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn minimise<M: Model, N: NextValue, const LS: bool, const DPM: bool>(
+    env: &StageEnv<'_, M>,
+    next: &N,
+    x: &[f64],
+    xn: &mut [f64],
+    block: &mut Block,
+    cell: &mut Cell,
+    nan: &mut Option<NanInfo>,
+    node: usize,
+) -> Best {
+    let dpm = LS && DPM;
     let mut sel = Selection::new(if LS && !dpm { f64::INFINITY } else { env.cap });
     let nu = env.nu;
     if M::STEP_BLOCKS {
