@@ -33,6 +33,9 @@ pub struct Command {
     pub solve_s: f64,
     /// `(state, control)` evaluations of the backward passes run for it.
     pub evaluations: u64,
+    /// The wheel torque of the measured request this step does not deliver, N m: 0, or what
+    /// a step driven under [`crate::OnUnfollowable::Drive`] lacks.
+    pub undelivered_nm: f64,
 }
 
 impl Command {
@@ -279,6 +282,7 @@ impl<'e> Speed4eController<'e> {
             horizon,
             solve_s,
             evaluations,
+            undelivered_nm: stage.undelivered_nm,
         })
     }
 

@@ -180,6 +180,7 @@ impl<'e> Evaluation<'e> {
         );
         a.deviation_sq += (sd - pd) * (sd - pd);
         a.fatigue_term += entry.fatigue_sq;
+        a.undelivered.add(stage);
         if entry.over_limits != 0 {
             a.overload_steps += 1;
             a.max_overload = a.max_overload.max(stage.overload);
@@ -371,6 +372,7 @@ pub(crate) struct Accumulator {
     pinion: PartAcc,
     overload_steps: usize,
     max_overload: f64,
+    undelivered: crate::result::Undelivered,
 }
 
 impl Accumulator {
@@ -391,6 +393,7 @@ impl Accumulator {
             pinion: PartAcc::new(&ems.pinion),
             overload_steps: 0,
             max_overload: 0.0,
+            undelivered: crate::result::Undelivered::default(),
         }
     }
 
@@ -451,6 +454,8 @@ impl Accumulator {
             static_limits: ems.settings.static_limits,
             overload_steps: self.overload_steps,
             max_overload: self.max_overload,
+            on_unfollowable: ems.settings.on_unfollowable,
+            undelivered: self.undelivered,
             runtime_s: run.runtime_s,
             tables_s: info.tables_s,
             evaluations: run.evaluations,

@@ -51,6 +51,7 @@ pub use mix::{Gap, MixPart, TripMix};
 pub use predicted::{StageForecastError, stage_forecast_error};
 pub use result::{
     EmsResult, FlankDamages, ModeResult, PartResult, SolveTimes, StepRecord, StrategyKind,
+    Undelivered,
 };
 pub use sensitivity::{
     CauchySchwarz, Gain, PAPER_BETA14_GAIN_PCT, Recalibration, SensitivityOptions, SetOutcome,
@@ -58,8 +59,8 @@ pub use sensitivity::{
 };
 pub use settings::{
     AccumulatedSettings, BetaScaling, Conventions, DamageMeasure, EmsSettings, FlankAccounting,
-    MpcOptions, PAPER_BETA_COUNT, Prediction, ShiftCost, SpeedPrediction, StaticLimits, Weights,
-    miner_name, paper_beta, paper_betas, static_name,
+    MpcOptions, OnUnfollowable, PAPER_BETA_COUNT, Prediction, ShiftCost, SpeedPrediction,
+    StaticLimits, Weights, miner_name, paper_beta, paper_betas, static_name,
 };
 pub use strategy::Strategy;
 pub use streaming::StepSink;
@@ -68,8 +69,8 @@ pub use streaming::StepSink;
 pub use lifedrive_fatigue::{FailureMode, MinerRule, StaticConvention};
 pub use tables::{ControlLayout, Entry, OperatingTables, Stage, StageTables};
 pub use trips::{
-    TrainedSpeed, TripSet, fit_speed_predictor, speed_forecast_rmse, step_speeds, trip_speeds,
-    trip_split,
+    TrainedSpeed, TripSet, fit_speed_predictor, speed_forecast_rmse, step_speeds,
+    trip_sample_speeds, trip_speeds, trip_split,
 };
 
 /// The time-constant table of eq. (19), from `lifedrive-mpc` (used by [`Prediction::ExpDecay`]).

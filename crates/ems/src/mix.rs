@@ -103,6 +103,8 @@ pub struct TripMix {
     pub limiting_mode: FailureMode,
     /// The fatigue conventions of every trip.
     pub conventions: Conventions,
+    /// The trips' shortfalls summed (steps and energy; the largest torque of any trip).
+    pub undelivered: crate::Undelivered,
 }
 
 impl TripMix {
@@ -137,6 +139,7 @@ impl TripMix {
             limiting_part: String::new(),
             limiting_mode: FailureMode::Pitting,
             conventions: first.conventions,
+            undelivered: crate::Undelivered::default(),
         };
         for r in std::iter::once(first).chain(results) {
             if r.beta.to_bits() != mix.beta.to_bits() || r.conventions != mix.conventions {
@@ -158,6 +161,12 @@ impl TripMix {
             mix.steps += r.steps.len();
             mix.sun.add(&r.sun);
             mix.pinion.add(&r.pinion);
+            mix.undelivered.steps += r.undelivered.steps;
+            mix.undelivered.energy_j += r.undelivered.energy_j;
+            mix.undelivered.max_torque_nm = mix
+                .undelivered
+                .max_torque_nm
+                .max(r.undelivered.max_torque_nm);
         }
         mix.energy_kwh_per_100km = if mix.distance_km > 0.0 {
             mix.energy_kwh / mix.distance_km * 100.0

@@ -21,7 +21,7 @@ pub(crate) struct StagePredictor<'a> {
     mode: Mode,
     table: DecayTable,
     speed: SpeedPrediction,
-    /// The speed forecaster of [`Prediction::Speed`].
+    /// The speed forecaster of [`Prediction::Speed`] and [`Prediction::SampleSpeed`].
     forecaster: Option<Box<dyn Forecaster + Send>>,
     /// Recent measured speeds and the forecast (reused).
     recent: Vec<f64>,
@@ -37,6 +37,8 @@ enum Mode {
     HoldLast,
     /// A speed forecast, the requests derived through the road load.
     Speed,
+    /// A forecast of the sampled speeds, each stage the step between two samples.
+    SampleSpeed,
 }
 
 /// What the predicted stages take from the current one.
@@ -66,10 +68,12 @@ impl<'a> StagePredictor<'a> {
                 SpeedPrediction::Hold,
             ),
             Prediction::HoldLast => (Mode::HoldLast, DecayTable::paper(), SpeedPrediction::Hold),
-            Prediction::Speed(spec) => {
+            Prediction::Speed(spec) | Prediction::SampleSpeed(spec) => {
                 let f = spec.build()?;
                 let mode = if f.is_oracle() {
                     Mode::PerfectPreview
+                } else if matches!(prediction, Prediction::SampleSpeed(_)) {
+                    Mode::SampleSpeed
                 } else {
                     Mode::Speed
                 };
@@ -233,6 +237,70 @@ impl StagePredictor<'_> {
     }
 }
 
+impl StagePredictor<'_> {
+    /// The stages of a sampled-speed forecast, written into `out[1..]` (`out[0]` the current
+    /// stage): the forecaster sees the samples of the measured stages (each one's start, then
+    /// the current one's end) and predicted stage `i` runs from predicted sample `i - 1` to `i`.
+    fn samples(&mut self, known: &[Stage], out: &mut [Stage]) {
+        let Self {
+            builder,
+            vehicle,
+            forecaster,
+            recent,
+            values,
+            ..
+        } = self;
+        let (Some(current), Some(forecaster)) = (known.last(), forecaster.as_mut()) else {
+            return;
+        };
+        let Some((first, rest)) = out.split_first_mut() else {
+            return;
+        };
+        first.clone_from(current);
+        let vehicle: &Vehicle = vehicle;
+        recent.clear();
+        recent.extend(known.iter().map(|s| end_samples(vehicle, s).0));
+        recent.push(end_samples(vehicle, current).1);
+        values.clear();
+        values.resize(rest.len() + 1, 0.0);
+        forecaster.forecast(recent, values);
+        let dt = current.dt_s;
+        let mut previous: &Stage = first;
+        for (i, stage) in rest.iter_mut().enumerate() {
+            let ahead = i + 1;
+            let at = |k: usize| values.get(k).copied().unwrap_or(f64::NAN).max(0.0);
+            let (v0, v1) = (at(ahead - 1), at(ahead));
+            let request = vehicle.wheel_request(0.5 * (v0 + v1), (v1 - v0) / dt, current.grade);
+            fill_predicted(
+                builder,
+                request,
+                (0.5 * (v0 + v1), current.grade),
+                previous,
+                stage,
+            );
+            stage.step = current.step + ahead;
+            stage.time_s = current.time_s + ahead as f64 * dt;
+            previous = stage;
+        }
+    }
+}
+
+/// The sampled speeds a measured stage runs between, m/s: its mean speed less and plus half its
+/// acceleration times its duration, the acceleration recovered from the wheel force through
+/// eq. (1) (which is affine in the acceleration); a stage at rest stands at 0 at both ends.
+fn end_samples(vehicle: &Vehicle, stage: &Stage) -> (f64, f64) {
+    let v = stage.speed_m_s;
+    if v <= 0.0 {
+        return (0.0, 0.0);
+    }
+    let resist = vehicle
+        .wheel_request(v, 0.0, stage.grade)
+        .map_or(stage.request.force_n, |w| w.force_n);
+    let a = (stage.request.force_n - resist) / (vehicle.mass_factor * vehicle.mass_kg);
+    let half = 0.5 * a * stage.dt_s;
+    ((v - half).max(0.0), (v + half).max(0.0))
+}
+
 impl Predictor<Stage> for StagePredictor<'_> {
     fn predict(&mut self, _step: usize, known: &[Stage], out: &mut [Stage]) {
         match self.mode {
@@ -261,6 +329,7 @@ impl Predictor<Stage> for StagePredictor<'_> {
                 self.decay(out);
             }
             Mode::Speed => self.speed(known, out),
+            Mode::SampleSpeed => self.samples(known, out),
         }
     }
 

@@ -3,7 +3,29 @@
 use lifedrive_fatigue::FailureMode;
 use serde::{Deserialize, Serialize};
 
-use crate::settings::{Conventions, FlankAccounting, StaticLimits};
+use crate::settings::{Conventions, FlankAccounting, OnUnfollowable, StaticLimits};
+
+/// What the steps driven under [`OnUnfollowable::Drive`] did not deliver of the cycle's request.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Undelivered {
+    /// Steps driven with less wheel torque than the cycle asks.
+    pub steps: usize,
+    /// The largest wheel torque not delivered at one step, N m.
+    pub max_torque_nm: f64,
+    /// The wheel energy not delivered, `sum (torque short) x (wheel speed) x dt`, J.
+    pub energy_j: f64,
+}
+
+impl Undelivered {
+    /// Adds a stage's shortfall (nothing for a stage that delivers its request).
+    pub(crate) fn add(&mut self, stage: &crate::Stage) {
+        if stage.undelivered_nm != 0.0 {
+            self.steps += 1;
+            self.max_torque_nm = self.max_torque_nm.max(stage.undelivered_nm);
+            self.energy_j += stage.undelivered_nm * stage.request.speed_rad_s * stage.dt_s;
+        }
+    }
+}
 
 /// Which strategy produced a result.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -237,6 +259,13 @@ pub struct EmsResult {
     pub overload_steps: usize,
     /// The largest stress over static strength among those steps (0 if none).
     pub max_overload: f64,
+    /// What was done at a step the vehicle cannot follow (recorded with the result).
+    #[serde(default)]
+    pub on_unfollowable: OnUnfollowable,
+    /// The shortfall of the steps driven with less than the cycle asks
+    /// ([`OnUnfollowable::Drive`]; all 0 otherwise).
+    #[serde(default)]
+    pub undelivered: Undelivered,
     /// Wall-clock time of the strategy (stage tables excluded), s.
     pub runtime_s: f64,
     /// Wall-clock time of building the stage tables, s.

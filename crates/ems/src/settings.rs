@@ -279,6 +279,36 @@ impl StaticLimits {
     }
 }
 
+/// What the strategies do at a step the vehicle cannot follow (the wheels ask more torque than
+/// the motors give, the battery more power than its limit, or every control passes a static
+/// limit).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum OnUnfollowable {
+    /// The step is an error naming it and the shortfall (the default).
+    #[default]
+    Error,
+    /// The step is driven with the largest wheel torque the powertrain can deliver in the
+    /// requested direction (at the step's speed, every admissible control of that torque
+    /// kept), and the result counts the shortfall: the steps, the largest torque and the wheel
+    /// energy not delivered ([`crate::EmsResult::undelivered`]). The cycle's speed trace is
+    /// kept as recorded (the vehicle is taken to catch up), so the other steps are unchanged.
+    /// Chosen over "the admissible control nearest the request" because it needs no metric
+    /// between controls of different motors and gears, and it is what a driver gets with the
+    /// pedal down. An EM1 over-speed stays an error: no torque makes the wheels turn slower.
+    Drive,
+}
+
+impl OnUnfollowable {
+    /// A short name (`error`, `drive`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Error => "error",
+            Self::Drive => "drive",
+        }
+    }
+}
+
 /// How the problem is discretised and which conventions it follows: what the stage tables
 /// depend on.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -308,6 +338,9 @@ pub struct EmsSettings {
     /// (default [`crate::STREAMING_BLOCK`], about 14 MB on the default grid). Results do not
     /// depend on it.
     pub streaming_block_steps: usize,
+    /// A step the vehicle cannot follow: an error ([`OnUnfollowable::Error`], default) or
+    /// driven with the most the powertrain delivers and counted ([`OnUnfollowable::Drive`]).
+    pub on_unfollowable: OnUnfollowable,
 }
 
 impl Default for EmsSettings {
@@ -320,6 +353,7 @@ impl Default for EmsSettings {
             memory_budget_bytes: None,
             storage: StorageChoice::Auto,
             streaming_block_steps: crate::memory::STREAMING_BLOCK,
+            on_unfollowable: OnUnfollowable::Error,
         }
     }
 }
@@ -539,6 +573,15 @@ pub enum Prediction {
     /// ones on trips that are not evaluated ([`crate::fit_speed_predictor`] on the training
     /// trips of [`crate::trip_speeds`]).
     Speed(lifedrive_mpc::PredictorSpec),
+    /// A forecast of the cycle's sampled speeds (the points where its steps join, the speeds
+    /// of the cycle file) rather than the steps' mean speeds: each predicted stage is the step
+    /// between two consecutive predicted samples, its mean speed `(v_i + v_{i+1}) / 2` and
+    /// acceleration `(v_{i+1} - v_i) / dt` exactly as a recorded cycle's steps are formed, so a
+    /// forecast that is right gives the true requests. The measured samples are recovered from
+    /// the measured stages (the acceleration from their wheel force through eq. 1). Fit the
+    /// trained ones on the sampled speeds of trips that are not evaluated
+    /// ([`crate::fit_speed_predictor`] on the training trips of [`crate::trip_sample_speeds`]).
+    SampleSpeed(lifedrive_mpc::PredictorSpec),
 }
 
 impl Default for Prediction {
@@ -623,7 +666,7 @@ impl MpcOptions {
         mpc.validate()?;
         match &self.prediction {
             Prediction::ExpDecay { table, .. } => table.validate()?,
-            Prediction::Speed(spec) => {
+            Prediction::Speed(spec) | Prediction::SampleSpeed(spec) => {
                 spec.build()?;
             }
             _ => {}

@@ -204,6 +204,10 @@ pub struct Stage {
     /// When no control was admissible and the least overload was kept: its stress over the
     /// static strength (> 1); 0 otherwise.
     pub overload: f64,
+    /// The wheel torque of the cycle's request this stage does not deliver, N m: 0, or, for a
+    /// step driven under [`crate::OnUnfollowable::Drive`], the request's torque less the most
+    /// the powertrain delivers (then [`Stage::request`] is the delivered one).
+    pub undelivered_nm: f64,
 }
 
 impl Stage {
@@ -459,6 +463,9 @@ pub(crate) struct StageBuilder<'a> {
     flanks: FlankAccounting,
     beta_scaling: BetaScaling,
     limits: StaticLimits,
+    /// Drive an unfollowable step with the most the powertrain delivers
+    /// ([`crate::OnUnfollowable::Drive`]).
+    drive: bool,
     /// Multiples of the grid step within EM1's absolute limits, ascending.
     multiples: Vec<f64>,
     layout: ControlLayout,
@@ -503,6 +510,7 @@ impl<'a> StageBuilder<'a> {
             flanks: settings.conventions.flanks,
             beta_scaling: settings.conventions.beta_scaling,
             limits: settings.static_limits,
+            drive: settings.on_unfollowable == crate::OnUnfollowable::Drive,
             multiples,
             layout,
             em2_inertia_kg_m2: model.em2().rotor_inertia_kg_m2(),
@@ -516,14 +524,89 @@ impl<'a> StageBuilder<'a> {
         self.layout
     }
 
-    /// Fills `out` for a request; returns what is missing if no control is feasible.
+    /// Fills `out` for a request; returns what is missing if no control is feasible. Under
+    /// [`crate::OnUnfollowable::Drive`] such a request is driven instead with the largest
+    /// wheel torque in its direction that some control delivers ([`StageBuilder::drive`]).
+    /// `out.step` and `out.time_s` name the stage in errors.
+    ///
+    /// # Errors
+    /// As [`StageBuilder::fill_exact`].
+    pub(crate) fn fill(
+        &mut self,
+        request: &WheelRequest,
+        dt_s: f64,
+        out: &mut Stage,
+    ) -> Result<Option<Shortfall>, EmsError> {
+        out.undelivered_nm = 0.0;
+        match self.fill_exact(request, dt_s, out)? {
+            Some(shortfall) if self.drive => self.drive(request, dt_s, out, shortfall),
+            other => Ok(other),
+        }
+    }
+
+    /// Fills `out` with the largest wheel torque between 0 and the request's that some control
+    /// delivers: the motors' torque limit (the torque shortfall's `available_nm`) if a control
+    /// delivers it, else (the battery's limit, losses or a static limit bind first) found by
+    /// bisection to the last bit (feasibility grows as the torque shrinks towards 0: less
+    /// motor torque, battery power and stress). Returns `shortfall` when not even a zero torque
+    /// can be delivered (an EM1 over-speed) or the request is not a drive torque.
+    fn drive(
+        &mut self,
+        request: &WheelRequest,
+        dt_s: f64,
+        out: &mut Stage,
+        shortfall: Shortfall,
+    ) -> Result<Option<Shortfall>, EmsError> {
+        let required = request.torque_nm;
+        let at = |torque_nm: f64| WheelRequest {
+            torque_nm,
+            power_w: torque_nm * request.speed_rad_s,
+            force_n: request.force_n * torque_nm / required,
+            ..*request
+        };
+        if matches!(shortfall, Shortfall::Speed { .. }) || required.is_nan() || required <= 0.0 {
+            return Ok(Some(shortfall));
+        }
+        let mut delivered = match shortfall {
+            Shortfall::Torque { available_nm, .. } if available_nm > 0.0 => {
+                (self.fill_exact(&at(available_nm), dt_s, out)?.is_none()).then_some(available_nm)
+            }
+            _ => None,
+        };
+        if delivered.is_none() {
+            if self.fill_exact(&at(0.0), dt_s, out)?.is_some() {
+                self.fill_exact(request, dt_s, out)?;
+                return Ok(Some(shortfall));
+            }
+            // Bisection: `lo` is delivered, `hi` is not; 60 halvings reach the last bit.
+            let (mut lo, mut hi) = (0.0, required);
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if mid <= lo || mid >= hi {
+                    break;
+                }
+                if self.fill_exact(&at(mid), dt_s, out)?.is_none() {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            self.fill_exact(&at(lo), dt_s, out)?;
+            delivered = Some(lo);
+        }
+        let delivered = delivered.unwrap_or(0.0);
+        out.undelivered_nm = required - delivered;
+        Ok(None)
+    }
+
+    /// Fills `out` for exactly this request; returns what is missing if no control is feasible.
     /// `out.step` and `out.time_s` name the stage in errors.
     ///
     /// # Errors
     /// [`EmsError::Powertrain`] for a negative or non-finite wheel speed;
     /// [`EmsError::NonFinite`] naming the part, the quantity and the input if a stress, a
     /// damage increment or the battery energy of a control is NaN or infinite.
-    pub(crate) fn fill(
+    pub(crate) fn fill_exact(
         &mut self,
         request: &WheelRequest,
         dt_s: f64,

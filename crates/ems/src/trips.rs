@@ -81,6 +81,19 @@ pub fn trip_speeds(dir: impl AsRef<Path>, set: TripSet) -> Result<Vec<Vec<f64>>,
         .collect()
 }
 
+/// The sampled speeds of the trips of one set of `dir/SPLIT.tsv` (the speeds of the cycle
+/// files, one more per trip than its steps), for a [`crate::Prediction::SampleSpeed`] forecast.
+///
+/// # Errors
+/// As [`trip_speeds`].
+pub fn trip_sample_speeds(dir: impl AsRef<Path>, set: TripSet) -> Result<Vec<Vec<f64>>, EmsError> {
+    trip_split(dir)?
+        .into_iter()
+        .filter(|(_, s)| *s == set)
+        .map(|(path, _)| Ok(DriveCycle::from_csv_file(path)?.speed_m_s().to_vec()))
+        .collect()
+}
+
 /// The trained speed predictors.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TrainedSpeed {
@@ -89,6 +102,8 @@ pub enum TrainedSpeed {
     Markov,
     /// An AR(3) model of the speed increments with intercept.
     Arx,
+    /// An AR(p) model of the speed increments with intercept, of the given order `p`.
+    ArxOrder(usize),
 }
 
 /// `kind` fitted on `series` (step speeds, e.g. [`trip_speeds`] of the training trips), kept at
@@ -113,6 +128,9 @@ pub fn fit_speed_predictor(
         TrainedSpeed::Arx => {
             PredictorSpec::Arx(Arx::fit(ArxSignal::Increment, 3, bounds, &series)?)
         }
+        TrainedSpeed::ArxOrder(order) => {
+            PredictorSpec::Arx(Arx::fit(ArxSignal::Increment, order, bounds, &series)?)
+        }
     })
 }
 
@@ -133,6 +151,9 @@ pub fn speed_forecast_rmse(
     use crate::{Prediction, SpeedPrediction};
     let spec = match prediction {
         Prediction::Speed(spec) => spec.clone(),
+        Prediction::SampleSpeed(spec) => {
+            return Ok(Some(sample_forecast_rmse(spec, cycle, max_ahead)?));
+        }
         Prediction::ExpDecay {
             speed: SpeedPrediction::Dynamics,
             ..
@@ -150,4 +171,45 @@ pub fn speed_forecast_rmse(
             .map_while(|ahead| error.rmse(0, ahead))
             .collect(),
     ))
+}
+
+/// The RMSE of a sampled-speed forecast on `cycle`'s samples, the mean speed of the step `i`
+/// steps ahead compared (the mean of two predicted samples), as [`speed_forecast_rmse`].
+fn sample_forecast_rmse(
+    spec: &PredictorSpec,
+    cycle: &DriveCycle,
+    max_ahead: usize,
+) -> Result<Vec<f64>, EmsError> {
+    let samples = cycle.speed_m_s();
+    let means = step_speeds(cycle);
+    let mut forecaster = spec.build()?;
+    let history = forecaster.history().max(1);
+    let mut out = vec![0.0; max_ahead + 1];
+    let (mut sum, mut count) = (vec![0.0; max_ahead], vec![0usize; max_ahead]);
+    for k in 0..means.len() {
+        // Measured: the samples up to the end of step k; forecast: the samples after it.
+        let from = (k + 1).saturating_sub(history);
+        let recent = samples.get(from..=k + 1).unwrap_or_default();
+        if forecaster.is_oracle() {
+            for (o, v) in out.iter_mut().zip(samples.iter().skip(k + 1)) {
+                *o = *v;
+            }
+        } else {
+            forecaster.forecast(recent, &mut out);
+        }
+        for ahead in 1..=max_ahead {
+            let Some(truth) = means.get(k + ahead) else {
+                break;
+            };
+            let predicted = 0.5 * (out[ahead - 1].max(0.0) + out[ahead].max(0.0));
+            sum[ahead - 1] += (predicted - truth).powi(2);
+            count[ahead - 1] += 1;
+        }
+    }
+    Ok(sum
+        .iter()
+        .zip(&count)
+        .take_while(|(_, n)| **n > 0)
+        .map(|(s, n)| (s / *n as f64).sqrt())
+        .collect())
 }

@@ -114,6 +114,7 @@ fn run_trips(args: &Args, beta: f64, paths: &[PathBuf]) -> Result<()> {
         );
     }
     print_mix_row(&report.aggregate);
+    crate::trips::print_undelivered(&report.aggregate.undelivered);
     print_skipped(&report.skipped);
     Ok(())
 }
@@ -167,6 +168,7 @@ pub(crate) fn print_summary(s: &Summary) {
         s.limiting_part
     );
     out!("shifts             {}", s.shifts);
+    crate::trips::print_undelivered(&s.undelivered);
     if let Some(m) = &s.memory {
         out!(
             "storage            {} (estimate {:.0} MB, budget {:.0} MB)",

@@ -65,13 +65,15 @@ pub(crate) struct Args {
 }
 
 /// Every predictor, in the order of the tables and figures.
-const ALL: [PredictorArg; 7] = [
+const ALL: [PredictorArg; 9] = [
     PredictorArg::ExpDecay,
     PredictorArg::Hold,
     PredictorArg::ConstantAcceleration,
     PredictorArg::DecayingAcceleration,
     PredictorArg::Markov,
     PredictorArg::Arx,
+    PredictorArg::MarkovSamples,
+    PredictorArg::ArxSamples,
     PredictorArg::Perfect,
 ];
 
@@ -459,6 +461,8 @@ fn color(p: PredictorArg) -> RGBColor {
         PredictorArg::DecayingAcceleration => RGBColor(148, 103, 189),
         PredictorArg::Markov => RGBColor(44, 160, 44),
         PredictorArg::Arx => RGBColor(31, 119, 180),
+        PredictorArg::MarkovSamples => RGBColor(23, 190, 207),
+        PredictorArg::ArxSamples => RGBColor(227, 119, 194),
         PredictorArg::Perfect => RGBColor(0, 0, 0),
     }
 }

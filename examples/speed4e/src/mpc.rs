@@ -235,6 +235,7 @@ fn run_trips(args: &Args, beta: f64, options: &MpcOptions, paths: &[PathBuf]) ->
         a.solve_time_us_mean,
         a.solve_time_us_p99_worst_trip
     );
+    crate::trips::print_undelivered(&a.mpc.undelivered);
     out!(
         "DP of the mix      {:.3} kWh/100 km, service life {:.4e} km ({} limits)",
         a.dp.energy_kwh_per_100km,

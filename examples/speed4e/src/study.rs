@@ -8,10 +8,10 @@ use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lifedrive_ems::{
     BetaScaling, Bounds, Conventions, DecayTable, Ems, EmsError, EmsResult, EmsSettings,
-    FailureMode, FlankAccounting, MemoryPlan, MinerRule, MpcOptions, PartResult, Prediction,
-    PredictorSpec, SpeedPrediction, StageTables, StaticConvention, StaticLimits, StepRecord,
-    StorageChoice, Strategy, TableStorage, TrainedSpeed, TripSet, Weights, fit_speed_predictor,
-    paper_beta, trip_speeds, trip_split,
+    FailureMode, FlankAccounting, MemoryPlan, MinerRule, MpcOptions, OnUnfollowable, PartResult,
+    Prediction, PredictorSpec, SpeedPrediction, StageTables, StaticConvention, StaticLimits,
+    StepRecord, StorageChoice, Strategy, TableStorage, TrainedSpeed, TripSet, Undelivered, Weights,
+    fit_speed_predictor, paper_beta, trip_sample_speeds, trip_speeds, trip_split,
 };
 use lifedrive_powertrain::{DriveCycle, LoadOptions, Speed4e, Vehicle};
 use serde::Serialize;
@@ -34,7 +34,9 @@ pub(crate) struct ProblemArgs {
     #[arg(long, value_enum, default_value_t = SetArg::All, requires = "cycles")]
     pub(crate) set: SetArg,
     /// A cycle the powertrain cannot follow at some step: an error naming the cycle, the step
-    /// and the shortfall, or (`skip`) left out of the aggregate and listed with that reason.
+    /// and the shortfall, (`skip`) left out of the aggregate and listed with that reason, or
+    /// (`drive`) such steps driven with the most wheel torque the powertrain delivers and the
+    /// shortfall counted (steps, largest torque, wheel energy not delivered).
     #[arg(long, value_enum, default_value_t = UnfollowableArg::Error)]
     pub(crate) on_unfollowable: UnfollowableArg,
     /// Vehicle description (RON); the machines, transmissions and gear parts are read from the
@@ -126,6 +128,9 @@ pub(crate) enum UnfollowableArg {
     Error,
     /// Leave the cycle out of the aggregate and report it as skipped, with the reason.
     Skip,
+    /// Drive such a step with the largest wheel torque the powertrain delivers and count the
+    /// shortfall (`OnUnfollowable::Drive`).
+    Drive,
 }
 
 /// The fatigue conventions of a study (`EmsSettings::conventions`, `static_limits`).
@@ -361,6 +366,10 @@ impl ProblemArgs {
             threads,
             memory_budget_bytes: self.memory.memory_budget,
             storage: self.memory.choice(),
+            on_unfollowable: match self.on_unfollowable {
+                UnfollowableArg::Drive => OnUnfollowable::Drive,
+                UnfollowableArg::Error | UnfollowableArg::Skip => OnUnfollowable::Error,
+            },
             ..self.conventions.settings()
         };
         load_ems(
@@ -462,6 +471,10 @@ pub(crate) fn load_ems(
     Ok(ems.with_powertrain(powertrain))
 }
 
+/// The order of `arx-samples`: the J gap on the test trips no longer falls beyond it
+/// (docs/results/horizon-study.md).
+const ARX_SAMPLES_ORDER: usize = 6;
+
 /// The predictor of the receding-horizon controller.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
 #[serde(rename_all = "kebab-case")]
@@ -482,6 +495,12 @@ pub(crate) enum PredictorArg {
     /// An AR(3) model of the speed increments, fitted on the train trips of
     /// `cycles/real/SPLIT.tsv`.
     Arx,
+    /// The Markov chain on the trips' sampled speeds, each predicted stage the step between two
+    /// predicted samples (fitted on the train trips).
+    MarkovSamples,
+    /// An AR(6) model of the sampled speeds' increments, each predicted stage the step between
+    /// two predicted samples (fitted on the train trips).
+    ArxSamples,
 }
 
 impl PredictorArg {
@@ -494,6 +513,12 @@ impl PredictorArg {
             let train = trip_speeds(&dir, TripSet::Train)
                 .with_context(|| format!("the train trips of {}", dir.display()))?;
             Ok(Prediction::Speed(fit_speed_predictor(kind, &train)?))
+        };
+        let sampled = |kind| -> Result<Prediction> {
+            let dir = resolve(Path::new("cycles/real"));
+            let train = trip_sample_speeds(&dir, TripSet::Train)
+                .with_context(|| format!("the train trips of {}", dir.display()))?;
+            Ok(Prediction::SampleSpeed(fit_speed_predictor(kind, &train)?))
         };
         Ok(match self {
             Self::ExpDecay => Prediction::ExpDecay {
@@ -512,6 +537,8 @@ impl PredictorArg {
             }),
             Self::Markov => trained(TrainedSpeed::Markov)?,
             Self::Arx => trained(TrainedSpeed::Arx)?,
+            Self::MarkovSamples => sampled(TrainedSpeed::Markov)?,
+            Self::ArxSamples => sampled(TrainedSpeed::ArxOrder(ARX_SAMPLES_ORDER))?,
         })
     }
 
@@ -525,6 +552,8 @@ impl PredictorArg {
             Self::DecayingAcceleration => "decaying-acceleration",
             Self::Markov => "markov",
             Self::Arx => "arx",
+            Self::MarkovSamples => "markov-samples",
+            Self::ArxSamples => "arx-samples",
         }
     }
 }
@@ -560,6 +589,11 @@ pub(crate) struct Summary {
     /// Steps with no admissible control driven with the least overload, and its worst ratio.
     pub(crate) overload_steps: usize,
     pub(crate) max_overload: f64,
+    /// What was done at a step the vehicle cannot follow (`error`, `drive`).
+    pub(crate) on_unfollowable: OnUnfollowable,
+    /// Steps driven with less than the cycle asks (`--on-unfollowable drive`), the largest wheel
+    /// torque and the wheel energy not delivered.
+    pub(crate) undelivered: Undelivered,
     /// Per part: pitting and bending damage, lives, peak stress against S_D and the static
     /// strength, the share of damage from below S_D and the steps at each limit.
     pub(crate) parts: Parts,
@@ -614,6 +648,8 @@ impl Summary {
             static_limits: r.static_limits,
             overload_steps: r.overload_steps,
             max_overload: r.max_overload,
+            on_unfollowable: r.on_unfollowable,
+            undelivered: r.undelivered,
             parts: Parts {
                 st1_sun: r.sun.clone(),
                 st2_pinion: r.pinion.clone(),

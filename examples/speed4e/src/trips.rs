@@ -132,3 +132,16 @@ pub(crate) fn print_skipped(skipped: &[Skipped]) {
         out!("skipped            {}: {}", s.path, s.reason);
     }
 }
+
+/// The shortfall of the steps driven with less than the cycle asks
+/// (`--on-unfollowable drive`), one line; nothing if every step was followed.
+pub(crate) fn print_undelivered(u: &lifedrive_ems::Undelivered) {
+    if u.steps > 0 {
+        out!(
+            "undelivered        {} steps driven short: at most {:.1} N m, {:.1} kJ of wheel energy",
+            u.steps,
+            u.max_torque_nm,
+            u.energy_j / 1e3
+        );
+    }
+}

@@ -232,6 +232,31 @@ fn an_unfollowable_trip_is_an_error_naming_it_or_skipped_and_listed() {
         "--json",
     ]);
     assert_eq!(all["trips"].as_array().unwrap().len(), 2);
+    // `drive`: both trips in the mix, the steep one's step 4 driven short and counted.
+    let driven = json(&[
+        "dp",
+        "--cycles",
+        TRIPS,
+        "--set",
+        "test",
+        "--on-unfollowable",
+        "drive",
+        "--json",
+    ]);
+    assert_eq!(driven["trips"].as_array().unwrap().len(), 2);
+    assert_eq!(driven["skipped"].as_array().unwrap().len(), 0);
+    let short = &driven["aggregate"]["undelivered"];
+    assert!(short["steps"].as_u64().unwrap() >= 1, "{short}");
+    assert!(f(&short["energy_j"]) > 0.0 && f(&short["max_torque_nm"]) > 0.0);
+    assert!(f(&driven["aggregate"]["objective_j"]).is_finite());
+    let steep = driven["trips"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["cycle"] == "steep")
+        .unwrap();
+    assert_eq!(steep["undelivered"], *short);
+    assert_eq!(steep["on_unfollowable"], "Drive");
     check_bad(
         &["dp", "--cycles", "examples/speed4e/src"],
         &["examples/speed4e/src", "no cycle"],
