@@ -435,3 +435,62 @@ pub fn stage_forecast_error(
             .collect(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::EmsSettings;
+    use lifedrive_mpc::{Arx, ArxSignal, Bounds, PredictorSpec};
+    use lifedrive_powertrain::DriveCycle;
+
+    /// The largest wheel-torque error, N m, of `prediction`'s stages 1..4 ahead from step 6 on
+    /// over a cycle whose sampled speeds are a cubic, predicted by the exact cubic extrapolator
+    /// `v(t + 1) = 4 v(t) - 6 v(t - 1) + 4 v(t - 2) - v(t - 3)`.
+    fn cubic_error(wrap: fn(PredictorSpec) -> Prediction) -> f64 {
+        let ems = Ems::from_dir(
+            concat!(env!("CARGO_MANIFEST_DIR"), "/../../maps/speed4e"),
+            EmsSettings::default(),
+        )
+        .unwrap();
+        let v: Vec<f64> = (0..26)
+            .map(|k| 2.0 + 0.001 * f64::from(k).powi(3))
+            .collect();
+        let cycle = DriveCycle::from_samples("cubic", 1.0, v.clone(), vec![0.0; v.len()]).unwrap();
+        let tables = ems.stage_tables(&cycle).unwrap();
+        let stages = tables.stages();
+        let cubic = Arx::new(
+            ArxSignal::Level,
+            vec![4.0, -6.0, 4.0, -1.0],
+            0.0,
+            Bounds::default(),
+        )
+        .unwrap();
+        let prediction = wrap(PredictorSpec::Arx(cubic));
+        let mut p = StagePredictor::new(
+            ems.builder().unwrap(),
+            ems.powertrain().vehicle(),
+            &prediction,
+        )
+        .unwrap();
+        let mut out = vec![Stage::default(); 5];
+        let mut worst: f64 = 0.0;
+        for k in 6..stages.len() - 4 {
+            p.predict(k, &stages[k + 1 - p.history()..=k], &mut out);
+            for (o, s) in out.iter().zip(&stages[k..]) {
+                worst = worst.max((o.request.torque_nm - s.request.torque_nm).abs());
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn a_right_sample_forecast_gives_the_true_requests_and_a_mean_speed_one_does_not() {
+        // The samples are recovered from the stages and the stages formed from the samples.
+        let samples = cubic_error(Prediction::SampleSpeed);
+        assert!(samples < 1e-6, "{samples}");
+        // Forecasting the means is exact too (a cubic's means are a cubic), but the centred
+        // difference of the means is not the step's acceleration.
+        let means = cubic_error(Prediction::Speed);
+        assert!(means > 1.0, "{means}");
+    }
+}

@@ -49,7 +49,7 @@ pub(crate) struct Args {
     #[arg(long, value_enum, value_delimiter = ',', default_value = "exp-decay")]
     pub(crate) predictor: Vec<PredictorArg>,
     /// Every predictor (exp-decay, hold, perfect, constant- and decaying-acceleration, markov,
-    /// arx) instead of `--predictor`.
+    /// arx, markov-samples, arx-samples) instead of `--predictor`.
     #[arg(long)]
     pub(crate) all_predictors: bool,
     /// Print a JSON array instead of a table.
