@@ -36,6 +36,9 @@ pub struct Ems {
     pub(crate) sun: GearPart,
     pub(crate) pinion: GearPart,
     pub(crate) settings: EmsSettings,
+    /// What a step the vehicle cannot follow gives (kept apart from [`EmsSettings`], whose
+    /// fields the Python binding spells out; see [`Ems::with_on_unfollowable`]).
+    pub(crate) on_unfollowable: crate::OnUnfollowable,
 }
 
 /// Fewer stages than this per thread are built on one thread: a WLTC stage takes about 5 us,
@@ -63,6 +66,7 @@ impl Ems {
             sun: sun.with_curve_options(options)?,
             pinion: pinion.with_curve_options(options)?,
             settings,
+            on_unfollowable: crate::OnUnfollowable::Error,
         })
     }
 
@@ -141,7 +145,10 @@ impl Ems {
     /// # Errors
     /// [`EmsError::Fatigue`] if a part rejects the conventions.
     pub fn with_parts(&self, sun: GearPart, pinion: GearPart) -> Result<Self, EmsError> {
-        Self::new(self.powertrain.clone(), sun, pinion, self.settings.clone())
+        Ok(
+            Self::new(self.powertrain.clone(), sun, pinion, self.settings.clone())?
+                .with_on_unfollowable(self.on_unfollowable),
+        )
     }
 
     /// The same problem with other settings.
@@ -149,16 +156,37 @@ impl Ems {
     /// # Errors
     /// [`EmsError::Setting`] for bad settings.
     pub fn with_settings(&self, settings: EmsSettings) -> Result<Self, EmsError> {
-        Self::new(
+        Ok(Self::new(
             self.powertrain.clone(),
             self.sun.clone(),
             self.pinion.clone(),
             settings,
-        )
+        )?
+        .with_on_unfollowable(self.on_unfollowable))
+    }
+
+    /// The same problem with another answer to a step the vehicle cannot follow: an error
+    /// ([`crate::OnUnfollowable::Error`], the default of every constructor) or driven with the
+    /// most the powertrain delivers and counted ([`crate::OnUnfollowable::Drive`]). Every
+    /// result records it ([`crate::EmsResult::on_unfollowable`]).
+    #[must_use]
+    pub fn with_on_unfollowable(&self, on_unfollowable: crate::OnUnfollowable) -> Self {
+        Self {
+            on_unfollowable,
+            ..self.clone()
+        }
+    }
+
+    /// What a step the vehicle cannot follow gives ([`Ems::with_on_unfollowable`]).
+    pub fn on_unfollowable(&self) -> crate::OnUnfollowable {
+        self.on_unfollowable
     }
 
     pub(crate) fn builder(&self) -> Result<StageBuilder<'_>, EmsError> {
-        StageBuilder::new(&self.powertrain, &self.sun, &self.pinion, &self.settings)
+        let mut builder =
+            StageBuilder::new(&self.powertrain, &self.sun, &self.pinion, &self.settings)?;
+        builder.drive = self.on_unfollowable == crate::OnUnfollowable::Drive;
+        Ok(builder)
     }
 
     /// The control layout of this problem's tables.

@@ -454,7 +454,7 @@ impl Accumulator {
             static_limits: ems.settings.static_limits,
             overload_steps: self.overload_steps,
             max_overload: self.max_overload,
-            on_unfollowable: ems.settings.on_unfollowable,
+            on_unfollowable: ems.on_unfollowable,
             undelivered: self.undelivered,
             runtime_s: run.runtime_s,
             tables_s: info.tables_s,

@@ -281,7 +281,7 @@ impl StaticLimits {
 
 /// What the strategies do at a step the vehicle cannot follow (the wheels ask more torque than
 /// the motors give, the battery more power than its limit, or every control passes a static
-/// limit).
+/// limit): a setting of the problem, [`crate::Ems::with_on_unfollowable`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[non_exhaustive]
 pub enum OnUnfollowable {
@@ -338,9 +338,6 @@ pub struct EmsSettings {
     /// (default [`crate::STREAMING_BLOCK`], about 14 MB on the default grid). Results do not
     /// depend on it.
     pub streaming_block_steps: usize,
-    /// A step the vehicle cannot follow: an error ([`OnUnfollowable::Error`], default) or
-    /// driven with the most the powertrain delivers and counted ([`OnUnfollowable::Drive`]).
-    pub on_unfollowable: OnUnfollowable,
 }
 
 impl Default for EmsSettings {
@@ -353,7 +350,6 @@ impl Default for EmsSettings {
             memory_budget_bytes: None,
             storage: StorageChoice::Auto,
             streaming_block_steps: crate::memory::STREAMING_BLOCK,
-            on_unfollowable: OnUnfollowable::Error,
         }
     }
 }

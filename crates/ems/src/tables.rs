@@ -464,8 +464,8 @@ pub(crate) struct StageBuilder<'a> {
     beta_scaling: BetaScaling,
     limits: StaticLimits,
     /// Drive an unfollowable step with the most the powertrain delivers
-    /// ([`crate::OnUnfollowable::Drive`]).
-    drive: bool,
+    /// ([`crate::OnUnfollowable::Drive`]; set by [`Ems::builder`]).
+    pub(crate) drive: bool,
     /// Multiples of the grid step within EM1's absolute limits, ascending.
     multiples: Vec<f64>,
     layout: ControlLayout,
@@ -510,7 +510,7 @@ impl<'a> StageBuilder<'a> {
             flanks: settings.conventions.flanks,
             beta_scaling: settings.conventions.beta_scaling,
             limits: settings.static_limits,
-            drive: settings.on_unfollowable == crate::OnUnfollowable::Drive,
+            drive: false,
             multiples,
             layout,
             em2_inertia_kg_m2: model.em2().rotor_inertia_kg_m2(),

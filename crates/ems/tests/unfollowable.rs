@@ -5,8 +5,7 @@ mod common;
 
 use common::ems;
 use lifedrive_ems::{
-    Ems, EmsError, EmsSettings, MpcOptions, OnUnfollowable, Prediction, Shortfall,
-    Speed4eController, Weights,
+    Ems, EmsError, MpcOptions, OnUnfollowable, Prediction, Shortfall, Speed4eController, Weights,
 };
 use lifedrive_powertrain::DriveCycle;
 
@@ -22,12 +21,12 @@ fn launch() -> DriveCycle {
 }
 
 fn driving() -> Ems {
-    ems()
-        .with_settings(EmsSettings {
-            on_unfollowable: OnUnfollowable::Drive,
-            ..ems().settings().clone()
-        })
-        .unwrap()
+    let e = ems().with_on_unfollowable(OnUnfollowable::Drive);
+    assert_eq!(e.on_unfollowable(), OnUnfollowable::Drive);
+    // The other problem builders keep it.
+    let settings = e.with_settings(e.settings().clone()).unwrap();
+    assert_eq!(settings.on_unfollowable(), OnUnfollowable::Drive);
+    e
 }
 
 /// Step 4's wheel torque by hand (eqs. 1-2 at its mean speed and acceleration), N m.

@@ -366,17 +366,18 @@ impl ProblemArgs {
             threads,
             memory_budget_bytes: self.memory.memory_budget,
             storage: self.memory.choice(),
-            on_unfollowable: match self.on_unfollowable {
-                UnfollowableArg::Drive => OnUnfollowable::Drive,
-                UnfollowableArg::Error | UnfollowableArg::Skip => OnUnfollowable::Error,
-            },
             ..self.conventions.settings()
         };
-        load_ems(
+        let on_unfollowable = match self.on_unfollowable {
+            UnfollowableArg::Drive => OnUnfollowable::Drive,
+            UnfollowableArg::Error | UnfollowableArg::Skip => OnUnfollowable::Error,
+        };
+        Ok(load_ems(
             &resolve(&self.vehicle),
             settings,
             load_options(self.allow_implausible),
-        )
+        )?
+        .with_on_unfollowable(on_unfollowable))
     }
 
     /// The cycles asked for: the `--cycle`s as given, or the trips of `--cycles` and `--set`.
