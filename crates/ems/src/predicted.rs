@@ -21,7 +21,7 @@ pub(crate) struct StagePredictor<'a> {
     mode: Mode,
     table: DecayTable,
     speed: SpeedPrediction,
-    /// The speed forecaster of [`Prediction::Speed`].
+    /// The speed forecaster of [`Prediction::Speed`] and [`Prediction::SampleSpeed`].
     forecaster: Option<Box<dyn Forecaster + Send>>,
     /// Recent measured speeds and the forecast (reused).
     recent: Vec<f64>,
@@ -37,6 +37,8 @@ enum Mode {
     HoldLast,
     /// A speed forecast, the requests derived through the road load.
     Speed,
+    /// A forecast of the sampled speeds, each stage the step between two samples.
+    SampleSpeed,
 }
 
 /// What the predicted stages take from the current one.
@@ -66,10 +68,12 @@ impl<'a> StagePredictor<'a> {
                 SpeedPrediction::Hold,
             ),
             Prediction::HoldLast => (Mode::HoldLast, DecayTable::paper(), SpeedPrediction::Hold),
-            Prediction::Speed(spec) => {
+            Prediction::Speed(spec) | Prediction::SampleSpeed(spec) => {
                 let f = spec.build()?;
                 let mode = if f.is_oracle() {
                     Mode::PerfectPreview
+                } else if matches!(prediction, Prediction::SampleSpeed(_)) {
+                    Mode::SampleSpeed
                 } else {
                     Mode::Speed
                 };
@@ -233,6 +237,70 @@ impl StagePredictor<'_> {
     }
 }
 
+impl StagePredictor<'_> {
+    /// The stages of a sampled-speed forecast, written into `out[1..]` (`out[0]` the current
+    /// stage): the forecaster sees the samples of the measured stages (each one's start, then
+    /// the current one's end) and predicted stage `i` runs from predicted sample `i - 1` to `i`.
+    fn samples(&mut self, known: &[Stage], out: &mut [Stage]) {
+        let Self {
+            builder,
+            vehicle,
+            forecaster,
+            recent,
+            values,
+            ..
+        } = self;
+        let (Some(current), Some(forecaster)) = (known.last(), forecaster.as_mut()) else {
+            return;
+        };
+        let Some((first, rest)) = out.split_first_mut() else {
+            return;
+        };
+        first.clone_from(current);
+        let vehicle: &Vehicle = vehicle;
+        recent.clear();
+        recent.extend(known.iter().map(|s| end_samples(vehicle, s).0));
+        recent.push(end_samples(vehicle, current).1);
+        values.clear();
+        values.resize(rest.len() + 1, 0.0);
+        forecaster.forecast(recent, values);
+        let dt = current.dt_s;
+        let mut previous: &Stage = first;
+        for (i, stage) in rest.iter_mut().enumerate() {
+            let ahead = i + 1;
+            let at = |k: usize| values.get(k).copied().unwrap_or(f64::NAN).max(0.0);
+            let (v0, v1) = (at(ahead - 1), at(ahead));
+            let request = vehicle.wheel_request(0.5 * (v0 + v1), (v1 - v0) / dt, current.grade);
+            fill_predicted(
+                builder,
+                request,
+                (0.5 * (v0 + v1), current.grade),
+                previous,
+                stage,
+            );
+            stage.step = current.step + ahead;
+            stage.time_s = current.time_s + ahead as f64 * dt;
+            previous = stage;
+        }
+    }
+}
+
+/// The sampled speeds a measured stage runs between, m/s: its mean speed less and plus half its
+/// acceleration times its duration, the acceleration recovered from the wheel force through
+/// eq. (1) (which is affine in the acceleration); a stage at rest stands at 0 at both ends.
+fn end_samples(vehicle: &Vehicle, stage: &Stage) -> (f64, f64) {
+    let v = stage.speed_m_s;
+    if v <= 0.0 {
+        return (0.0, 0.0);
+    }
+    let resist = vehicle
+        .wheel_request(v, 0.0, stage.grade)
+        .map_or(stage.request.force_n, |w| w.force_n);
+    let a = (stage.request.force_n - resist) / (vehicle.mass_factor * vehicle.mass_kg);
+    let half = 0.5 * a * stage.dt_s;
+    ((v - half).max(0.0), (v + half).max(0.0))
+}
+
 impl Predictor<Stage> for StagePredictor<'_> {
     fn predict(&mut self, _step: usize, known: &[Stage], out: &mut [Stage]) {
         match self.mode {
@@ -261,6 +329,7 @@ impl Predictor<Stage> for StagePredictor<'_> {
                 self.decay(out);
             }
             Mode::Speed => self.speed(known, out),
+            Mode::SampleSpeed => self.samples(known, out),
         }
     }
 
@@ -365,4 +434,63 @@ pub fn stage_forecast_error(
             .map(|i| error.samples(i).unwrap_or(0))
             .collect(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::EmsSettings;
+    use lifedrive_mpc::{Arx, ArxSignal, Bounds, PredictorSpec};
+    use lifedrive_powertrain::DriveCycle;
+
+    /// The largest wheel-torque error, N m, of `prediction`'s stages 1..4 ahead from step 6 on
+    /// over a cycle whose sampled speeds are a cubic, predicted by the exact cubic extrapolator
+    /// `v(t + 1) = 4 v(t) - 6 v(t - 1) + 4 v(t - 2) - v(t - 3)`.
+    fn cubic_error(wrap: fn(PredictorSpec) -> Prediction) -> f64 {
+        let ems = Ems::from_dir(
+            concat!(env!("CARGO_MANIFEST_DIR"), "/../../maps/speed4e"),
+            EmsSettings::default(),
+        )
+        .unwrap();
+        let v: Vec<f64> = (0..26)
+            .map(|k| 2.0 + 0.001 * f64::from(k).powi(3))
+            .collect();
+        let cycle = DriveCycle::from_samples("cubic", 1.0, v.clone(), vec![0.0; v.len()]).unwrap();
+        let tables = ems.stage_tables(&cycle).unwrap();
+        let stages = tables.stages();
+        let cubic = Arx::new(
+            ArxSignal::Level,
+            vec![4.0, -6.0, 4.0, -1.0],
+            0.0,
+            Bounds::default(),
+        )
+        .unwrap();
+        let prediction = wrap(PredictorSpec::Arx(cubic));
+        let mut p = StagePredictor::new(
+            ems.builder().unwrap(),
+            ems.powertrain().vehicle(),
+            &prediction,
+        )
+        .unwrap();
+        let mut out = vec![Stage::default(); 5];
+        let mut worst: f64 = 0.0;
+        for k in 6..stages.len() - 4 {
+            p.predict(k, &stages[k + 1 - p.history()..=k], &mut out);
+            for (o, s) in out.iter().zip(&stages[k..]) {
+                worst = worst.max((o.request.torque_nm - s.request.torque_nm).abs());
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn a_right_sample_forecast_gives_the_true_requests_and_a_mean_speed_one_does_not() {
+        // The samples are recovered from the stages and the stages formed from the samples.
+        let samples = cubic_error(Prediction::SampleSpeed);
+        assert!(samples < 1e-6, "{samples}");
+        // Forecasting the means is exact too (a cubic's means are a cubic), but the centred
+        // difference of the means is not the step's acceleration.
+        let means = cubic_error(Prediction::Speed);
+        assert!(means > 1.0, "{means}");
+    }
 }
