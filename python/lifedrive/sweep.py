@@ -18,9 +18,12 @@ jobs are independent and any pool runs them.
 (``concurrent.futures``, the default with all cores), or on a Ray cluster when given its
 ``address`` (``"local"`` starts a local Ray runtime for the call; needs
 ``pip install ./python[ray]``; do not start it from ``python/``, whose source package would
-shadow the installed one on Ray's workers). Every
-job runs the same Rust code on one thread, so the three give the same table to the last digit;
-rows come in the order of the points. The table is a list of dicts (:data:`RESULT_COLUMNS` after
+shadow the installed one on Ray's workers). ``threads`` sets the Rust threads of each job's
+solves (default: 1 per worker when several workers run, all cores when serial); the results do
+not depend on it, so the three give the same table to the last digit; rows come in the order of
+the points. The local pool's workers are forked from a fresh server process that has imported
+``lifedrive`` once (``forkserver``; ``spawn`` where that is not available), so a worker costs
+no interpreter start-up, and each loads the maps once for all its jobs. The table is a list of dicts (:data:`RESULT_COLUMNS` after
 the parameters, then ``error``; ``None`` for a non-finite number, an infinite life, as in the
 CLI's JSON),
 written as CSV (floats in their shortest exact form) or, for a ``.parquet``
@@ -192,7 +195,7 @@ def _row(point, result):
 
 def run_job(job, maps_dir, settings=None, trips_dir=None, on_error="raise"):
     """Runs one job (see :func:`jobs`) and returns ``[(index, row), ...]``. ``settings`` are
-    :meth:`Ems.load` keywords (the conventions; ``threads`` defaults to 1 here). With
+    :meth:`Ems.load` keywords (the conventions, ``threads``; ``threads`` defaults to 1 here). With
     ``on_error="record"`` a job that fails with a lifedrive error (a design that cannot follow
     the cycle) gives rows whose ``error`` column holds the message and whose results are
     ``None``."""
@@ -267,7 +270,7 @@ class _Progress:
 
 
 def run(points, maps_dir, *, settings=None, trips_dir=None, workers=None, address=None,
-        out=None, progress=True, on_error="raise"):
+        threads=None, out=None, progress=True, on_error="raise"):
     """Runs the sweep over ``points`` (see :func:`grid`) on the maps of ``maps_dir`` and returns
     the table: one dict per point, in the order of the points, with the parameters and then
     :data:`RESULT_COLUMNS`.
@@ -276,7 +279,10 @@ def run(points, maps_dir, *, settings=None, trips_dir=None, workers=None, addres
     ``trips_dir``: the ``SPLIT.tsv`` directory the ``markov`` and ``arx`` predictors are fitted
     on. ``workers``: processes of the local pool (``None``: all cores; ``1``: serial in this
     process). ``address``: a Ray cluster's address (``"auto"``, ``"ray://host:10001"``, or
-    ``"local"`` for a local runtime) instead of the local pool. ``out``: write the table there
+    ``"local"`` for a local runtime) instead of the local pool. ``threads``: the Rust threads of
+    each job's solves (``None``: 1 per worker when several workers run, on the pool or on Ray,
+    so that the workers do not compete for the cores; all cores when serial; it overrides
+    ``settings["threads"]``; the results do not depend on it). ``out``: write the table there
     (``.parquet`` needs pyarrow, anything else is CSV). ``progress``: show a progress bar.
     ``on_error``: ``"raise"`` (the first failing job's lifedrive error stops the sweep) or
     ``"record"`` (its rows carry the message in ``error``, see :func:`run_job`).
@@ -292,12 +298,21 @@ def run(points, maps_dir, *, settings=None, trips_dir=None, workers=None, addres
         if not os.path.isfile(c):
             raise FileNotFoundError(f"{c}: no such cycle file")
     todo = jobs(points)
+    serial = address is None and (workers == 1 or len(todo) <= 1)
+    settings = dict(settings or {})
+    if threads is not None:
+        if not isinstance(threads, int) or isinstance(threads, bool) or threads < 1:
+            raise ValueError(f"`threads` is {threads!r}: expected None or a positive integer")
+        settings["threads"] = threads
+    elif "threads" not in settings:
+        # `None` is Ems.load's "all cores"; run_job's own default is 1.
+        settings["threads"] = None if serial else 1
     args = (maps_dir, settings, trips_dir, on_error)
     bar = _Progress(len(todo), progress)
     try:
         if address is not None:
             done = _run_ray(todo, args, address, bar)
-        elif workers == 1 or len(todo) <= 1:
+        elif serial:
             done = []
             for job in todo:
                 done.extend(run_job(job, *args))
@@ -316,9 +331,15 @@ def _run_pool(todo, args, workers, bar):
     import concurrent.futures as cf
     import multiprocessing
 
-    # A fresh interpreter per worker (spawn): forking a process whose Rust thread pools are
-    # running is not safe.
-    ctx = multiprocessing.get_context("spawn")
+    # Forking this process is not safe once its Rust thread pools run; a fork server is a fresh
+    # process that has only imported lifedrive (not started any solve), so forking it is, and a
+    # worker then starts in milliseconds instead of a new interpreter's import of numpy and
+    # lifedrive (spawn, the fallback where there is no fork server).
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        ctx = multiprocessing.get_context("forkserver")
+        ctx.set_forkserver_preload(["lifedrive.sweep"])
+    else:
+        ctx = multiprocessing.get_context("spawn")
     done = []
     with cf.ProcessPoolExecutor(max_workers=workers or os.cpu_count(), mp_context=ctx) as pool:
         futures = [pool.submit(run_job, job, *args) for job in todo]

@@ -303,20 +303,83 @@ impl PyProblem {
 
 /// One model output on `(rows, n_controls)`, kept with its own broadcasting: a `(1, n)` cost
 /// is stored as one row (row stride 0), a `(rows, 1)` array as one column (column stride 0).
+///
+/// The values are either copied into a `Vec` or, when the model hands over a C-contiguous
+/// `float64` array that owns its data and that nothing else references (a fresh numpy result),
+/// read in place from that array (no copy of the 9 MB tables of a two-tank stage).
 struct Out {
-    data: Vec<f64>,
+    /// The first value, in `owner`'s buffer.
+    ptr: *const f64,
+    len: usize,
     row_stride: usize,
     col_stride: usize,
+    /// What keeps `ptr` alive (never mutated while `Out` lives).
+    _owner: Owner,
 }
 
+/// The buffer behind an [`Out`].
+// The fields are never read: they only keep the buffer alive.
+#[allow(dead_code)]
+enum Owner {
+    Vec(Vec<f64>),
+    /// A numpy array only this `Out` references (see [`Out::borrowed`]).
+    Array(Py<PyAny>),
+}
+
+// SAFETY: `ptr` points into `_owner`'s buffer, which nothing writes while the `Out` lives: an
+// owned `Vec` that is never touched again, or a numpy array that owns its data and that only
+// this `Out` references (checked in `Out::borrowed`), so no Python code can reach it to write.
+// Reading plain `f64`s from several threads is then as sound as sharing a `&[f64]`.
+unsafe impl Send for Out {}
+// SAFETY: as for `Send`.
+unsafe impl Sync for Out {}
+
 impl Out {
+    fn owned(data: Vec<f64>, row_stride: usize, col_stride: usize) -> Self {
+        Self {
+            ptr: data.as_ptr(),
+            len: data.len(),
+            row_stride,
+            col_stride,
+            _owner: Owner::Vec(data),
+        }
+    }
+
+    /// `arr` read in place if it is C-contiguous, owns its data and is referenced only by the
+    /// model's returned tuple and `arr` itself (`refs`: the references that are ours); `None`
+    /// otherwise (the caller copies).
+    fn borrowed(
+        obj: &Bound<'_, PyAny>,
+        arr: &PyReadonlyArray2<'_, f64>,
+        refs: isize,
+        row_stride: usize,
+        col_stride: usize,
+    ) -> Option<Self> {
+        let shared = refcnt(obj) > refs;
+        let view = obj.getattr("base").map_or(true, |b| !b.is_none());
+        if shared || view {
+            return None;
+        }
+        let slice = arr.as_slice().ok()?;
+        Some(Self {
+            ptr: slice.as_ptr(),
+            len: slice.len(),
+            row_stride,
+            col_stride,
+            _owner: Owner::Array(obj.clone().unbind()),
+        })
+    }
+
     /// The value at state row `row` and control `c` (in range by construction).
     #[inline]
     fn at(&self, row: usize, c: usize) -> f64 {
-        self.data
-            .get(row * self.row_stride + c * self.col_stride)
-            .copied()
-            .unwrap_or(f64::NAN)
+        let i = row * self.row_stride + c * self.col_stride;
+        if i < self.len {
+            // SAFETY: `i < len` and `ptr..ptr + len` is the live, unmutated buffer of `_owner`.
+            unsafe { *self.ptr.add(i) }
+        } else {
+            f64::NAN
+        }
     }
 }
 
@@ -416,19 +479,27 @@ impl Lookup {
     }
 
     /// Index of `x` among the points (exact up to rounding), if it is one.
-    #[inline]
+    #[inline(always)]
     fn index(&self, x: f64) -> Option<usize> {
-        let tol = 1e-12 * (1.0 + x.abs());
-        let hit = |j: usize| self.points.get(j).is_some_and(|&p| (p - x).abs() <= tol);
         if let Some((lo, inv_h)) = self.uniform {
-            let f = ((x - lo) * inv_h).round();
-            if f >= 0.0 {
-                let j = f as usize;
-                if hit(j) {
-                    return Some(j);
-                }
+            // `+ 0.5` and truncation, not `f64::round` (a libm call in the hot loop); the hit
+            // test below decides anyway.
+            let f = (x - lo) * inv_h + 0.5;
+            if f >= 0.0
+                && let Some(&p) = self.points.get(f as usize)
+                && (p - x).abs() <= 1e-12 * (1.0 + x.abs())
+            {
+                return Some(f as usize);
             }
         }
+        self.search(x)
+    }
+
+    /// [`Lookup::index`] by binary search (off the uniform fast path).
+    #[inline(never)]
+    fn search(&self, x: f64) -> Option<usize> {
+        let tol = 1e-12 * (1.0 + x.abs());
+        let hit = |j: usize| self.points.get(j).is_some_and(|&p| (p - x).abs() <= tol);
         let i = self.points.partition_point(|&p| p < x);
         [i.checked_sub(1), Some(i)]
             .into_iter()
@@ -486,7 +557,7 @@ impl PyModel {
             let row: Vec<f64> = (0..n_ctrl).map(|c| control_values[c * nu + j]).collect();
             grid_u.push(readonly(py, row, (1, n_ctrl))?);
         }
-        let states = problem
+        let states: Vec<Lookup> = problem
             .states()
             .iter()
             .zip(&state_strides)
@@ -541,6 +612,7 @@ impl PyModel {
         Some(c)
     }
 
+    #[inline]
     fn node(&self, x: &[f64]) -> Option<usize> {
         let mut n = 0;
         for (l, &v) in self.states.iter().zip(x) {
@@ -624,9 +696,14 @@ impl PyModel {
             ));
         }
         let shape = (rows, n_ctrl);
+        // The references to an output that are ours (the returned tuple's and our handle's) if
+        // nothing else holds the tuple; an output with more may be written later by whoever
+        // holds it, so it is copied (`refs` 0 forces the copy).
+        let private = refcnt(&out) == 1;
+        let refs = if private { 2 } else { 0 };
         let infeasible = out.get_item(2)?;
         let cost = if infeasible.is_none() {
-            table(py, &out.get_item(1)?, shape, "cost", stage)?
+            table(py, &out.get_item(1)?, refs, shape, "cost", stage)?
         } else {
             let mut cost = full(py, &out.get_item(1)?, shape, "cost", stage)?;
             let inf = full_bool(py, &infeasible, shape, stage)?;
@@ -635,11 +712,7 @@ impl PyModel {
                     *c = f64::INFINITY;
                 }
             }
-            Out {
-                data: cost,
-                row_stride: n_ctrl,
-                col_stride: 1,
-            }
+            Out::owned(cost, n_ctrl, 1)
         };
         let xn_obj = out.get_item(0)?;
         let xn_len = xn_obj.len().map_err(|_| {
@@ -660,11 +733,17 @@ impl PyModel {
             ));
         }
         // An infeasible entry's next state is never read; NaN there is fine (DPM's way).
+        let refs = if private && refcnt(&xn_obj) == 2 {
+            2
+        } else {
+            0
+        };
         let mut next = Vec::with_capacity(self.ns);
         for i in 0..self.ns {
             next.push(table(
                 py,
                 &xn_obj.get_item(i)?,
+                refs,
                 shape,
                 &format!("x_next[{i}]"),
                 stage,
@@ -755,6 +834,12 @@ impl PyModel {
     }
 }
 
+/// The reference count of `obj`.
+fn refcnt(obj: &Bound<'_, PyAny>) -> isize {
+    // SAFETY: `obj` is a live object (we hold a reference) and the GIL is held (`Bound`).
+    unsafe { pyo3::ffi::Py_REFCNT(obj.as_ptr()) }
+}
+
 /// A read-only numpy array of `shape` holding `v`.
 fn readonly(py: Python<'_>, v: Vec<f64>, shape: (usize, usize)) -> PyResult<Py<PyAny>> {
     let a = PyArray1::from_vec(py, v).reshape([shape.0, shape.1])?;
@@ -800,6 +885,7 @@ fn full(
 fn table(
     py: Python<'_>,
     obj: &Bound<'_, PyAny>,
+    refs: isize,
     shape: (usize, usize),
     what: &str,
     stage: usize,
@@ -807,21 +893,19 @@ fn table(
     if let Ok(a) = obj.extract::<PyReadonlyArray2<'_, f64>>() {
         let dims = a.as_array().dim();
         if (dims.0 == 1 || dims.0 == shape.0) && (dims.1 == 1 || dims.1 == shape.1) {
-            return Ok(Out {
-                // A C-contiguous array (numpy's result of broadcasting) is one copy.
-                data: a
-                    .as_slice()
-                    .map_or_else(|_| a.as_array().iter().copied().collect(), <[f64]>::to_vec),
-                row_stride: if dims.0 == 1 { 0 } else { dims.1 },
-                col_stride: usize::from(dims.1 != 1),
-            });
+            let row_stride = if dims.0 == 1 { 0 } else { dims.1 };
+            let col_stride = usize::from(dims.1 != 1);
+            if let Some(out) = Out::borrowed(obj, &a, refs, row_stride, col_stride) {
+                return Ok(out);
+            }
+            // A C-contiguous array (numpy's result of broadcasting) is one copy.
+            let data = a
+                .as_slice()
+                .map_or_else(|_| a.as_array().iter().copied().collect(), <[f64]>::to_vec);
+            return Ok(Out::owned(data, row_stride, col_stride));
         }
     }
-    Ok(Out {
-        data: full(py, obj, shape, what, stage)?,
-        row_stride: shape.1,
-        col_stride: 1,
-    })
+    Ok(Out::owned(full(py, obj, shape, what, stage)?, shape.1, 1))
 }
 
 /// `obj` broadcast to `shape` as booleans.
