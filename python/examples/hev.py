@@ -122,16 +122,29 @@ FORWARD = {
     "dpm_preset_level_set": "value",
     "dpm_preset_hard": "interpolated_policy",
     "dpm_preset_hard_value": "value",
+    "dpm_preset_boundary_line": "interpolated_policy",
+    "dpm_preset_boundary_line_fixed": "interpolated_policy",
+    "boundary_line_reachability": "value",
+    "boundary_line_fixed": "value",
 }
 
 
 def problem(method="level_set", soc_points=61, split_points=21):
     """hev_main.m's grids; the final SOC in [0.55, 0.56] by the level set with renormalised
-    corners (default) or strict, as a hard target with MyInf = 1000 or with true infinity, or
-    with DPM's preset (MyInf = 1000, terminal cost on the grid, DPM's level-set variant)."""
+    corners (default) or strict, as a hard target with MyInf = 1000 or with true infinity, by
+    the boundary line (inverted model or reachability, moving or fixed grid), or with DPM's
+    preset (MyInf = 1000, terminal cost on the grid, DPM's level-set variant)."""
     target = ([0.55], [0.56])
     kw = {}
-    fc = dp.level_set(*target) if "level_set" in method else dp.hard(*target)
+    if "boundary_line" in method:
+        # DPM's Line: inverted model (Iter 5, Tol 1e-8) or reachability, moving or fixed grid.
+        lines = "reachability" if method.endswith("reachability") else "inverted_model"
+        fc = dp.FinalConstraint.boundary_line(
+            *target, lines=lines, grid="fixed" if method.endswith("fixed") else "moving")
+    elif "level_set" in method:
+        fc = dp.level_set(*target)
+    else:
+        fc = dp.hard(*target)
     if method == "level_set":
         kw["renormalise"] = True
     elif method == "dpm_myinf":

@@ -173,6 +173,19 @@ class FinalConstraint:
     @staticmethod
     def level_set(lo: ArrayLike, hi: ArrayLike) -> "FinalConstraint":
         """The level-set method for ``[lo, hi]``."""
+    @staticmethod
+    def boundary_line(
+        lo: ArrayLike,
+        hi: ArrayLike,
+        *,
+        lines: str = "inverted_model",
+        tolerance: Optional[float] = None,
+        max_iterations: Optional[int] = None,
+        grid: str = "moving",
+    ) -> "FinalConstraint":
+        """The boundary-line method for one state: ``lines`` ``"inverted_model"`` (DPM's, default
+        ``tolerance`` 1e-8, ``max_iterations`` 5) or ``"reachability"`` (1e-8, 40); ``grid``
+        ``"moving"`` (DPM's default) or ``"fixed"``."""
 
 class Problem:
     """States, controls, final constraint and settings."""
@@ -190,10 +203,14 @@ class Problem:
         preset: Optional[str] = None,
         terminal: Optional[str] = None,
         level_set_variant: Optional[str] = None,
+        target_tolerance: Optional[float] = None,
+        max_memory_bytes: Optional[int] = None,
     ) -> None:
         """Validates the problem once (``preset="dpm"``: DPM's settings with
         ``infeasibility_penalty`` as MyInf; ``terminal`` ``"exact"``/``"grid_table"``,
-        ``level_set_variant`` ``"reachable"``/``"dpm"``)."""
+        ``level_set_variant`` ``"reachable"``/``"dpm"``; ``target_tolerance``: how far outside a
+        hard or level-set target a final state still counts as inside, default 1e-9;
+        ``max_memory_bytes``: the solver's allocation limit, default 8 GiB)."""
     @property
     def state_nodes(self) -> int:
         """Number of state nodes."""
@@ -221,6 +238,10 @@ class DpResult:
     python_calls: int
     python_seconds: float
     memory_bytes: int
+    signal_names: List[str]
+    @property
+    def signals(self) -> _F64:
+        """The recorded signals, shape ``(stages, len(signal_names))``."""
     @property
     def states(self) -> _F64:
         """States, shape ``(stages + 1, n_states)``."""
@@ -243,8 +264,14 @@ def solve(
     *,
     inputs: Optional[Sequence[ArrayLike]] = None,
     forward: str = "value",
+    terminal: Optional[Callable[[Tuple[_F64, ...]], ArrayLike]] = None,
+    signals: Optional[Sequence[str]] = None,
 ) -> DpResult:
-    """Solves ``problem`` over ``horizon`` stages for a vectorised model and simulates from ``x0``. ``forward``: ``"value"``, ``"policy"`` or ``"interpolated_policy"``."""
+    """Solves ``problem`` over ``horizon`` stages for a vectorised model and simulates from ``x0``.
+    ``forward``: ``"value"``, ``"policy"`` or ``"interpolated_policy"``; ``terminal``: a
+    vectorised terminal cost ``F(x)`` (a tuple of same-shape arrays in, one array out);
+    ``signals``: names of the signals the model returns as a fourth output, recorded along the
+    forward pass (``DpResult.signals``)."""
 
 def two_tanks_rust(
     states: int = 51,
@@ -266,7 +293,10 @@ def hev_rust(
     soc_points: int = 61,
     split_points: int = 21,
 ) -> DpResult:
-    """The Rust HEV example (crates/dp/examples/dpm_hev) with a method of python/examples/hev.py."""
+    """The Rust HEV example (crates/dp/examples/dpm_hev) with a method of python/examples/hev.py
+    (the boundary line's included: ``"dpm_preset_boundary_line"``,
+    ``"dpm_preset_boundary_line_fixed"``, ``"boundary_line_reachability"``,
+    ``"boundary_line_fixed"``)."""
 
 # ----- lifedrive.ems ----------------------------------------------------------------------
 

@@ -16,13 +16,25 @@ grid::
 Every output broadcasts to ``(n_nodes, n_controls)`` (a DPM model's ``X{i}``, ``C{1}``, ``I``);
 nodes and controls run with the first axis fastest. The Rust engine calls the function once per
 stage of the backward pass and caches its arrays, so its inner loop never calls Python; the
-forward pass calls it once per stage with one row (``n_nodes = 1``) at the actual state. A
-terminal cost ``F(x_N)`` is added to the cost of the last stage (``k == horizon - 1``) at
-``x_next``: the engine evaluates the last stage exactly at the next states, so this is the same.
+forward pass calls it once per stage with one row (``n_nodes = 1``) at the actual state. A fresh
+output array (one only the returned tuple references) is read in place, not copied; an array
+the model also keeps elsewhere is copied, so a model may reuse its own buffers safely.
+
+A terminal cost ``F(x_N)`` is ``solve(..., terminal=F)``: ``F(x)`` gets a tuple of arrays of one
+shape (one per state) and returns the costs in that shape; it is called once on every state the
+backward pass needs (the grid nodes and the last stage's next states) and once per other state
+(the final state of the forward pass). ``+inf`` marks a forbidden final state.
+
+Signals (DPM's ``out``): with ``solve(..., signals=["i_batt", ...])`` the model may return a
+fourth output, a sequence of arrays (one per name, broadcast like the cost); the forward pass
+records them at its chosen controls (``DpResult.signals``, shape ``(stages, n_signals)``), from
+the same call that gave the step, so nothing is computed twice. The backward pass ignores them.
 
 The options of the Rust crate: continuous (uniform or grid) and categorical axes, true infinite
 or DPM's finite infeasibility, renormalised interpolation, full or policy-only storage, hard,
-penalty and level-set final constraints, value- and policy-based forward passes, and DPM's
+penalty, level-set and boundary-line (``FinalConstraint.boundary_line``) final constraints, the
+target tolerance and the memory limit (``Problem(..., target_tolerance=, max_memory_bytes=)``),
+value- and policy-based forward passes, and DPM's
 preset (``Problem(..., preset="dpm", infeasibility_penalty=MyInf)``, ``terminal``,
 ``level_set_variant``), and DPM's interpolated-policy forward pass (``"interpolated_policy"``):
 it applies controls off the control grid, so the forward pass calls the model at the actual
@@ -30,6 +42,11 @@ state with that one control (``u[j]`` of shape ``(1, 1)``); whether it is feasib
 then, so an interpolated control the model rules out at the initial state is reported as
 ``no_feasible_control`` at stage 0 (a Rust model that rules it out in ``prepare`` gives
 ``initial_state_infeasible``).
+
+Not offered for Python models: per-stage state and control bounds (the Rust ``Model::
+state_bounds`` and ``control_bounds``); a control off the control grid in the backward pass is an
+error. The boundary line's moving grid works but calls the model once per node and stage (its
+nodes are off the axis grid), so it is several times slower than the fixed grid.
 """
 
 from ._lifedrive import Axis, DpResult, FinalConstraint, Problem, hev_rust, solve, two_tanks_rust
@@ -45,6 +62,7 @@ __all__ = [
     "hard",
     "penalty",
     "level_set",
+    "boundary_line",
 ]
 
 
@@ -61,3 +79,9 @@ def penalty(lo, hi, weights):
 def level_set(lo, hi):
     """The level-set final constraint on ``[lo, hi]`` (see :meth:`FinalConstraint.level_set`)."""
     return FinalConstraint.level_set(lo, hi)
+
+
+def boundary_line(lo, hi, **options):
+    """The boundary-line final constraint on ``[lo, hi]`` (see
+    :meth:`FinalConstraint.boundary_line` for the options)."""
+    return FinalConstraint.boundary_line(lo, hi, **options)

@@ -13,9 +13,9 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
 use lifedrive_dp::{
-    Axis, FinalConstraint, ForwardMode, Infeasibility, InfiniteCorners, LevelSetVariant, Model,
-    NoTerminalCost, Problem, Progress, Settings, Solver, Status, Storage, TargetBox, TerminalEval,
-    Trajectory,
+    Axis, BoundaryLine, FinalConstraint, ForwardMode, Infeasibility, InfiniteCorners,
+    LevelSetVariant, LineGrid, LineMethod, Model, NoTerminalCost, Problem, Progress, Settings,
+    Solver, Status, Storage, TargetBox, TerminalCost, TerminalEval, Trajectory,
 };
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2};
 use pyo3::prelude::*;
@@ -142,6 +142,58 @@ impl PyFinalConstraint {
         })
     }
 
+    /// The boundary-line method (Sundström, Ambühl & Guzzella 2010; DPM's `Line`) for one
+    /// continuous state with final-state bounds `[lo, hi]`: `lines` `"inverted_model"` (DPM's
+    /// fixed-point inversion, default `tolerance` 1e-8 and `max_iterations` 5) or
+    /// `"reachability"` (bisection, default 1e-8 and 40); `grid` `"moving"` (DPM's default, the
+    /// grid of each stage spans its lines) or `"fixed"`. A Python model is called at every
+    /// off-grid state the method visits (the lines' states; with a moving grid every node, one
+    /// call per node and stage), so it is slower than on a fixed grid.
+    #[staticmethod]
+    #[pyo3(signature = (lo, hi, *, lines = "inverted_model", tolerance = None,
+        max_iterations = None, grid = "moving"))]
+    fn boundary_line(
+        lo: &Bound<'_, PyAny>,
+        hi: &Bound<'_, PyAny>,
+        lines: &str,
+        tolerance: Option<f64>,
+        max_iterations: Option<usize>,
+        grid: &str,
+    ) -> PyResult<Self> {
+        let tolerance = tolerance.unwrap_or(1e-8);
+        let lines = match lines {
+            "inverted_model" => LineMethod::InvertedModel {
+                tolerance,
+                max_iterations: max_iterations.unwrap_or(5),
+            },
+            "reachability" => LineMethod::Reachability {
+                tolerance,
+                max_iterations: max_iterations.unwrap_or(40),
+            },
+            other => {
+                return Err(errors::input(format!(
+                    "`lines` is {other:?}: expected \"inverted_model\" or \"reachability\""
+                )));
+            }
+        };
+        let grid = match grid {
+            "moving" => LineGrid::Moving,
+            "fixed" => LineGrid::Fixed,
+            other => {
+                return Err(errors::input(format!(
+                    "`grid` is {other:?}: expected \"moving\" or \"fixed\""
+                )));
+            }
+        };
+        Ok(Self {
+            inner: FinalConstraint::BoundaryLine(BoundaryLine {
+                target: target(lo, hi)?,
+                lines,
+                grid,
+            }),
+        })
+    }
+
     fn __repr__(&self) -> String {
         format!("FinalConstraint({:?})", self.inner)
     }
@@ -215,11 +267,14 @@ impl PyProblem {
     /// `preset="dpm"`: DPM's settings (`Settings::dpm` with `infeasibility_penalty` as MyInf:
     /// the terminal cost tabulated on the grid, DPM's level-set minimisation); `terminal`
     /// (`"exact"`, `"grid_table"`) and `level_set_variant` (`"reachable"`, `"dpm"`) override
-    /// the preset's.
+    /// the preset's; `target_tolerance`: how far (in the target's units) a final state may lie
+    /// outside a hard or level-set target and still count as inside (default 1e-9);
+    /// `max_memory_bytes`: the most the solver may allocate (default 8 GiB; a larger problem
+    /// raises `DpError` naming the estimate).
     #[new]
     #[pyo3(signature = (states, controls, final_constraint = None, *, infeasibility_penalty = None,
         renormalise = false, storage = "full", threads = None, preset = None, terminal = None,
-        level_set_variant = None))]
+        level_set_variant = None, target_tolerance = None, max_memory_bytes = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         states: Vec<PyAxis>,
@@ -232,6 +287,8 @@ impl PyProblem {
         preset: Option<&str>,
         terminal: Option<&str>,
         level_set_variant: Option<&str>,
+        target_tolerance: Option<f64>,
+        max_memory_bytes: Option<u64>,
     ) -> PyResult<Self> {
         let storage = match storage {
             "full" => Storage::Full,
@@ -242,7 +299,10 @@ impl PyProblem {
                 )));
             }
         };
+        let base = base_settings(infeasibility_penalty, preset, terminal, level_set_variant)?;
         let settings = Settings {
+            target_tolerance: target_tolerance.unwrap_or(base.target_tolerance),
+            max_memory_bytes: max_memory_bytes.unwrap_or(base.max_memory_bytes),
             infinite_corners: if renormalise {
                 InfiniteCorners::Renormalise
             } else {
@@ -250,7 +310,7 @@ impl PyProblem {
             },
             storage,
             threads,
-            ..base_settings(infeasibility_penalty, preset, terminal, level_set_variant)?
+            ..base
         };
         let p = Problem::new(
             states.into_iter().map(|a| a.inner).collect(),
@@ -413,6 +473,19 @@ struct Row {
     u: Vec<f64>,
     cost: Out,
     next: Vec<Out>,
+    /// The recorded signals (forward pass with `signals`), one per name.
+    signals: Vec<Out>,
+}
+
+/// Off-grid rows kept per model: the engine's threads (and the boundary line's iterations)
+/// interleave their states, so one row would be recomputed at almost every step.
+const ROWS_KEPT: usize = 8;
+
+/// What one model call returns, converted.
+struct Outputs {
+    cost: Out,
+    next: Vec<Out>,
+    signals: Vec<Out>,
 }
 
 /// A vectorised Python model behind the engine's [`Model`] trait.
@@ -432,7 +505,12 @@ struct PyModel {
     /// The exogenous inputs of every stage, `[k][i]`.
     inputs: Vec<Vec<f64>>,
     cache: Mutex<Option<Arc<StageTable>>>,
-    row: Mutex<Option<Row>>,
+    /// The latest off-grid rows, newest last.
+    rows: Mutex<std::collections::VecDeque<Row>>,
+    /// The names of the signals the model returns as a fourth output (forward pass).
+    signal_names: Vec<&'static str>,
+    /// The Python terminal cost, if any (its cache is filled from the last stage's table).
+    terminal: Option<Arc<PyTerminal>>,
     error: Mutex<Option<PyErr>>,
     failed: AtomicBool,
     forward: AtomicBool,
@@ -524,6 +602,8 @@ impl PyModel {
         fun: Py<PyAny>,
         problem: &Problem,
         inputs: Vec<Vec<f64>>,
+        signal_names: Vec<&'static str>,
+        terminal: Option<Arc<PyTerminal>>,
     ) -> PyResult<Self> {
         let state_points: Vec<Vec<f64>> = problem
             .states()
@@ -581,7 +661,9 @@ impl PyModel {
             grid_u,
             inputs,
             cache: Mutex::new(None),
-            row: Mutex::new(None),
+            rows: Mutex::new(std::collections::VecDeque::with_capacity(ROWS_KEPT)),
+            signal_names,
+            terminal,
             error: Mutex::new(None),
             failed: AtomicBool::new(false),
             forward: AtomicBool::new(false),
@@ -651,7 +733,7 @@ impl PyModel {
         x: Vec<Py<PyAny>>,
         rows: usize,
         u: Option<Vec<Py<PyAny>>>,
-    ) -> PyResult<(Out, Vec<Out>)> {
+    ) -> PyResult<Outputs> {
         self.python_calls.fetch_add(1, Ordering::Relaxed);
         let started = std::time::Instant::now();
         let out = self.call_inner(py, stage, x, rows, u);
@@ -667,7 +749,7 @@ impl PyModel {
         x: Vec<Py<PyAny>>,
         rows: usize,
         u: Option<Vec<Py<PyAny>>>,
-    ) -> PyResult<(Out, Vec<Out>)> {
+    ) -> PyResult<Outputs> {
         let w = self.inputs.get(stage).cloned().unwrap_or_default();
         let xs = PyTuple::new(py, x)?;
         let n_ctrl = if u.is_some() { 1 } else { self.n_ctrl };
@@ -685,13 +767,34 @@ impl PyModel {
                 context("must return a tuple (x_next, cost, infeasible)"),
             )
         })?;
-        if out.len() != 3 {
+        // The signals (a fourth output) are read in the forward pass only; the backward pass
+        // ignores them, so one model serves both.
+        let want_signals = !self.signal_names.is_empty() && self.forward.load(Ordering::Relaxed);
+        let accepted = out.len() == 3 || (out.len() == 4 && !self.signal_names.is_empty());
+        if !accepted {
+            let expected = if self.signal_names.is_empty() {
+                "(x_next, cost, infeasible)"
+            } else {
+                "(x_next, cost, infeasible) or (x_next, cost, infeasible, signals)"
+            };
             return Err(errors::raise(
                 py,
                 "ModelError",
                 context(&format!(
-                    "returned {} values; expected (x_next, cost, infeasible)",
+                    "returned {} values; expected {expected}",
                     out.len()
+                )),
+            ));
+        }
+        if want_signals && out.len() != 4 {
+            return Err(errors::raise(
+                py,
+                "ModelError",
+                context(&format!(
+                    "returned no signals in the forward pass; expected (x_next, cost, \
+                     infeasible, signals) with {} signals {:?}",
+                    self.signal_names.len(),
+                    self.signal_names
                 )),
             ));
         }
@@ -749,13 +852,50 @@ impl PyModel {
                 stage,
             )?);
         }
-        Ok((cost, next))
+        let mut signals = Vec::new();
+        if want_signals {
+            let sig = out.get_item(3)?;
+            let n = sig.len().ok();
+            if n != Some(self.signal_names.len()) {
+                return Err(errors::raise(
+                    py,
+                    "ModelError",
+                    context(&format!(
+                        "`signals` must be a sequence of {} arrays, one per name of {:?}",
+                        self.signal_names.len(),
+                        self.signal_names
+                    )),
+                ));
+            }
+            for (i, name) in self.signal_names.iter().enumerate() {
+                signals.push(table(
+                    py,
+                    &sig.get_item(i)?,
+                    0,
+                    shape,
+                    &format!("signals[{i}] ({name})"),
+                    stage,
+                )?);
+            }
+        }
+        Ok(Outputs {
+            cost,
+            next,
+            signals,
+        })
     }
 
     fn stage_table(&self, stage: usize) -> PyResult<Arc<StageTable>> {
         Python::attach(|py| {
             let x = self.grid_x.iter().map(|a| a.clone_ref(py)).collect();
-            let (cost, next) = self.call(py, stage, x, self.n_nodes, None)?;
+            let Outputs { cost, next, .. } = self.call(py, stage, x, self.n_nodes, None)?;
+            if let Some(t) = &self.terminal
+                && stage + 1 == self.inputs.len()
+            {
+                // The last stage's next states are where the backward pass evaluates the
+                // terminal cost: one vectorised call for all of them.
+                t.fill_from(py, &cost, &next, self.n_nodes, self.n_ctrl)?;
+            }
             let mut control_ok = vec![false; self.n_ctrl];
             let rows = if cost.row_stride == 0 {
                 1
@@ -786,49 +926,67 @@ impl PyModel {
         c: usize,
         u: &[f64],
         x_next: &mut [f64],
+        signals: Option<&mut [f64]>,
     ) -> Option<f64> {
-        let mut row = self.row.lock().ok()?;
-        let fresh = matches!(&*row, Some(r) if r.stage == stage && r.x == x && r.u == u);
+        let mut rows = self.rows.lock().ok()?;
         let c = if u.is_empty() { c } else { 0 };
-        if !fresh {
-            let res = Python::attach(|py| -> PyResult<Row> {
-                let mut cols = Vec::with_capacity(self.ns);
-                for &xi in x {
-                    cols.push(readonly(py, vec![xi; 1], (1, 1))?);
-                }
-                let controls = if u.is_empty() {
-                    None
-                } else {
-                    let mut us = Vec::with_capacity(u.len());
-                    for &uj in u {
-                        us.push(readonly(py, vec![uj; 1], (1, 1))?);
+        let found = rows
+            .iter()
+            .rposition(|r| r.stage == stage && r.x == x && r.u == u);
+        let at = match found {
+            Some(i) => i,
+            None => {
+                let res = Python::attach(|py| -> PyResult<Row> {
+                    let mut cols = Vec::with_capacity(self.ns);
+                    for &xi in x {
+                        cols.push(readonly(py, vec![xi; 1], (1, 1))?);
                     }
-                    Some(us)
-                };
-                let (cost, next) = self.call(py, stage, cols, 1, controls)?;
-                Ok(Row {
-                    stage,
-                    x: x.to_vec(),
-                    u: u.to_vec(),
-                    cost,
-                    next,
-                })
-            });
-            match res {
-                Ok(r) => *row = Some(r),
-                Err(e) => {
-                    self.fail(e);
-                    return None;
+                    let controls = if u.is_empty() {
+                        None
+                    } else {
+                        let mut us = Vec::with_capacity(u.len());
+                        for &uj in u {
+                            us.push(readonly(py, vec![uj; 1], (1, 1))?);
+                        }
+                        Some(us)
+                    };
+                    let out = self.call(py, stage, cols, 1, controls)?;
+                    Ok(Row {
+                        stage,
+                        x: x.to_vec(),
+                        u: u.to_vec(),
+                        cost: out.cost,
+                        next: out.next,
+                        signals: out.signals,
+                    })
+                });
+                match res {
+                    Ok(r) => {
+                        if rows.len() == ROWS_KEPT {
+                            rows.pop_front();
+                        }
+                        rows.push_back(r);
+                        rows.len() - 1
+                    }
+                    Err(e) => {
+                        self.fail(e);
+                        return None;
+                    }
                 }
             }
-        }
-        let r = row.as_ref()?;
+        };
+        let r = rows.get(at)?;
         let cost = r.cost.at(0, c);
         if cost == f64::INFINITY {
             return None;
         }
         for (xn, out) in x_next.iter_mut().zip(&r.next) {
             *xn = out.at(0, c);
+        }
+        if let Some(sig) = signals {
+            for (s, out) in sig.iter_mut().zip(&r.signals) {
+                *s = out.at(0, c);
+            }
         }
         Some(cost)
     }
@@ -838,6 +996,170 @@ impl PyModel {
 fn refcnt(obj: &Bound<'_, PyAny>) -> isize {
     // SAFETY: `obj` is a live object (we hold a reference) and the GIL is held (`Bound`).
     unsafe { pyo3::ffi::Py_REFCNT(obj.as_ptr()) }
+}
+
+/// A vectorised Python terminal cost `F(x)` behind the engine's [`TerminalCost`]: `x` a tuple of
+/// arrays (one per state, all of one shape), the result an array of that shape.
+///
+/// The engine asks for one state at a time, from several threads; the values are looked up in a
+/// table keyed by the state's exact bits, filled by one call on all the states the backward
+/// pass will ask for (the grid nodes, the last stage's next states). A state not in the table
+/// (the forward pass's final state, a boundary line's end) is one call with one point.
+pub(crate) struct PyTerminal {
+    fun: Py<PyAny>,
+    ns: usize,
+    values: std::sync::RwLock<std::collections::HashMap<Key, f64>>,
+    error: Mutex<Option<PyErr>>,
+    failed: AtomicBool,
+    python_calls: AtomicU64,
+}
+
+/// A state's bits (states of up to [`CACHED_STATES`] axes; longer ones are not cached).
+type Key = [u64; CACHED_STATES];
+
+fn key(x: &[f64]) -> Option<Key> {
+    let mut k = [0u64; CACHED_STATES];
+    if x.len() > CACHED_STATES {
+        return None;
+    }
+    for (k, &v) in k.iter_mut().zip(x) {
+        // -0.0 and 0.0 are one state.
+        *k = (v + 0.0).to_bits();
+    }
+    Some(k)
+}
+
+impl PyTerminal {
+    fn new(fun: Py<PyAny>, ns: usize) -> Self {
+        Self {
+            fun,
+            ns,
+            values: std::sync::RwLock::new(std::collections::HashMap::new()),
+            error: Mutex::new(None),
+            failed: AtomicBool::new(false),
+            python_calls: AtomicU64::new(0),
+        }
+    }
+
+    fn fail(&self, err: PyErr) {
+        if let Ok(mut slot) = self.error.lock()
+            && slot.is_none()
+        {
+            *slot = Some(err);
+        }
+        self.failed.store(true, Ordering::SeqCst);
+    }
+
+    fn take_error(&self) -> Option<PyErr> {
+        self.error.lock().ok().and_then(|mut e| e.take())
+    }
+
+    /// `F` at `n` states given column-wise (`cols[i][p]`: state `i` of point `p`), one call.
+    fn call(&self, py: Python<'_>, cols: Vec<Vec<f64>>, n: usize) -> PyResult<Vec<f64>> {
+        self.python_calls.fetch_add(1, Ordering::Relaxed);
+        let mut xs = Vec::with_capacity(cols.len());
+        for c in cols {
+            xs.push(readonly_1d(py, c)?);
+        }
+        let out = self.fun.bind(py).call1((PyTuple::new(py, xs)?,))?;
+        let v = full(py, &out, (1, n), "terminal cost", usize::MAX).map_err(|_| {
+            errors::raise(
+                py,
+                "ModelError",
+                format!(
+                    "the terminal cost: must return one number per state (an array of the \
+                     states' shape ({n},)), got {}",
+                    out.getattr("shape")
+                        .map(|s| s.to_string())
+                        .unwrap_or_else(|_| out.to_string())
+                ),
+            )
+        })?;
+        Ok(v)
+    }
+
+    /// Evaluates and stores `F` at the given states (`cols[i][p]`).
+    fn fill(&self, py: Python<'_>, cols: Vec<Vec<f64>>) -> PyResult<()> {
+        let n = cols.first().map_or(0, Vec::len);
+        if n == 0 || self.ns > CACHED_STATES {
+            return Ok(());
+        }
+        let keys: Vec<Key> = (0..n)
+            .filter_map(|p| {
+                let x: Vec<f64> = cols.iter().map(|c| c[p]).collect();
+                key(&x)
+            })
+            .collect();
+        let v = self.call(py, cols, n)?;
+        let mut map = self
+            .values
+            .write()
+            .map_err(|_| errors::input("the terminal cost's table is poisoned"))?;
+        map.reserve(n);
+        for (k, f) in keys.into_iter().zip(v) {
+            map.insert(k, f);
+        }
+        Ok(())
+    }
+
+    /// Stores `F` at the next states of the feasible entries of the last stage's table.
+    fn fill_from(
+        &self,
+        py: Python<'_>,
+        cost: &Out,
+        next: &[Out],
+        rows: usize,
+        n_ctrl: usize,
+    ) -> PyResult<()> {
+        let mut cols = vec![Vec::new(); next.len()];
+        for r in 0..rows {
+            for c in 0..n_ctrl {
+                if cost.at(r, c) < f64::INFINITY {
+                    for (col, out) in cols.iter_mut().zip(next) {
+                        col.push(out.at(r, c));
+                    }
+                }
+            }
+        }
+        self.fill(py, cols)
+    }
+}
+
+impl TerminalCost for PyTerminal {
+    fn terminal_cost(&self, x: &[f64]) -> f64 {
+        if self.failed.load(Ordering::Relaxed) {
+            return f64::INFINITY;
+        }
+        let k = key(x);
+        if let (Some(k), Ok(map)) = (k, self.values.read())
+            && let Some(&f) = map.get(&k)
+        {
+            return f;
+        }
+        let res = Python::attach(|py| {
+            let v = self.call(py, x.iter().map(|&v| vec![v]).collect(), 1)?;
+            Ok::<_, PyErr>(v.first().copied().unwrap_or(f64::NAN))
+        });
+        match res {
+            Ok(f) => {
+                if let (Some(k), Ok(mut map)) = (k, self.values.write()) {
+                    map.insert(k, f);
+                }
+                f
+            }
+            Err(e) => {
+                self.fail(e);
+                f64::INFINITY
+            }
+        }
+    }
+}
+
+/// A read-only one-dimensional numpy array holding `v`.
+fn readonly_1d(py: Python<'_>, v: Vec<f64>) -> PyResult<Py<PyAny>> {
+    let a = PyArray1::from_vec(py, v);
+    a.call_method1("setflags", (false,))?;
+    Ok(a.into_any().unbind())
 }
 
 /// A read-only numpy array of `shape` holding `v`.
@@ -994,7 +1316,36 @@ impl Model for PyModel {
             }
             return Some(cost);
         }
-        self.off_grid(stage, x, c, &data.off_grid_u, x_next)
+        self.off_grid(stage, x, c, &data.off_grid_u, x_next, None)
+    }
+
+    fn signal_names(&self) -> &[&str] {
+        &self.signal_names
+    }
+
+    fn step_and_record(
+        &self,
+        stage: usize,
+        x: &[f64],
+        _u: &[f64],
+        _input: &(),
+        data: &StageRef,
+        x_next: &mut [f64],
+        signals: &mut [f64],
+    ) -> Option<f64> {
+        if signals.is_empty() {
+            return self.step(stage, x, _u, _input, data, x_next);
+        }
+        // The forward pass evaluates off-grid states (prepare leaves no table): the row call
+        // returns the signals with the step's outputs, so nothing is computed twice.
+        self.off_grid(
+            stage,
+            x,
+            data.control,
+            &data.off_grid_u,
+            x_next,
+            Some(signals),
+        )
     }
 }
 
@@ -1023,8 +1374,12 @@ pub(crate) struct PyDpResult {
     states: Vec<f64>,
     controls: Vec<f64>,
     stage_costs: Vec<f64>,
+    signals: Vec<f64>,
     ns: usize,
     nu: usize,
+    /// The names of the recorded signals (`solve(..., signals=...)`).
+    #[pyo3(get)]
+    signal_names: Vec<String>,
     /// The state axes' names.
     #[pyo3(get)]
     state_names: Vec<String>,
@@ -1072,8 +1427,10 @@ impl PyDpResult {
         for k in 0..=stages {
             states.extend_from_slice(t.state(k).unwrap_or_default());
         }
+        let mut signals = Vec::new();
         for k in 0..stages {
             controls.extend_from_slice(t.control(k).unwrap_or_default());
+            signals.extend_from_slice(t.signals(k).unwrap_or_default());
         }
         Self {
             status,
@@ -1084,6 +1441,8 @@ impl PyDpResult {
             states,
             controls,
             stage_costs: t.stage_costs().to_vec(),
+            signals,
+            signal_names: t.signal_names().to_vec(),
             ns: t.state_names().len(),
             nu: t.control_names().len(),
             state_names: t.state_names().to_vec(),
@@ -1115,6 +1474,13 @@ impl PyDpResult {
         matrix(py, &self.controls, self.nu)
     }
 
+    /// The recorded signals along the optimum, shape `(stages, n_signals)` (columns in the order
+    /// of `signal_names`).
+    #[getter]
+    fn signals<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        matrix(py, &self.signals, self.signal_names.len())
+    }
+
     /// Stage costs along the optimum, shape `(stages,)`.
     #[getter]
     fn stage_costs<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
@@ -1134,6 +1500,8 @@ impl PyDpResult {
         d.set_item("states", self.states(py)?.call_method0("tolist")?)?;
         d.set_item("controls", self.controls(py)?.call_method0("tolist")?)?;
         d.set_item("stage_costs", &self.stage_costs)?;
+        d.set_item("signal_names", &self.signal_names)?;
+        d.set_item("signals", self.signals(py)?.call_method0("tolist")?)?;
         d.set_item("evaluations", self.evaluations)?;
         d.set_item("python_calls", self.python_calls)?;
         d.set_item("python_seconds", self.python_seconds)?;
@@ -1162,10 +1530,29 @@ fn forward_mode(name: &str) -> PyResult<ForwardMode> {
     }
 }
 
+/// Names that live as long as the process: the engine's `Model::signal_names` borrows them from
+/// the model, so each distinct name is interned once.
+fn intern(name: &str) -> &'static str {
+    static NAMES: Mutex<Vec<&'static str>> = Mutex::new(Vec::new());
+    let Ok(mut names) = NAMES.lock() else {
+        return "signal";
+    };
+    if let Some(&n) = names.iter().find(|&&n| n == name) {
+        return n;
+    }
+    let n: &'static str = Box::leak(name.to_owned().into_boxed_str());
+    names.push(n);
+    n
+}
+
 /// Solves `problem` over `horizon` stages for the vectorised Python `model` and simulates from
-/// `x0` (see the module docs of `lifedrive.dp`).
+/// `x0` (see the module docs of `lifedrive.dp`); `terminal`: a vectorised terminal cost
+/// `F(x)`; `signals`: the names of the signals the model returns as a fourth output, recorded
+/// along the forward pass.
 #[pyfunction]
-#[pyo3(signature = (model, problem, horizon, x0, *, inputs = None, forward = "value"))]
+#[pyo3(signature = (model, problem, horizon, x0, *, inputs = None, forward = "value",
+    terminal = None, signals = None))]
+#[allow(clippy::too_many_arguments)]
 fn solve(
     py: Python<'_>,
     model: Py<PyAny>,
@@ -1174,6 +1561,8 @@ fn solve(
     x0: &Bound<'_, PyAny>,
     inputs: Option<Vec<Bound<'_, PyAny>>>,
     forward: &str,
+    terminal: Option<Py<PyAny>>,
+    signals: Option<Vec<String>>,
 ) -> PyResult<PyDpResult> {
     let mode = forward_mode(forward)?;
     let x0 = arrays::finite_vec(x0, "x0")?;
@@ -1181,6 +1570,37 @@ fn solve(
         return Err(errors::input(
             "`model` must be callable as model(k, x, u, w)",
         ));
+    }
+    if let Some(t) = &terminal
+        && !t.bind(py).is_callable()
+    {
+        return Err(errors::input(
+            "`terminal` must be None or callable as terminal(x)",
+        ));
+    }
+    let signal_names: Vec<&'static str> = signals
+        .unwrap_or_default()
+        .iter()
+        .map(|n| intern(n))
+        .collect();
+    let ns = problem.inner.states().len();
+    let terminal = terminal.map(|f| Arc::new(PyTerminal::new(f, ns)));
+    if let Some(t) = &terminal {
+        // The grid nodes of the last stage (the level set's and the grid table's points).
+        let nodes = problem.inner.state_nodes();
+        let pts: Vec<Vec<f64>> = problem
+            .inner
+            .states()
+            .iter()
+            .map(|a| a.points().to_vec())
+            .collect();
+        let st = strides(&pts);
+        let cols = pts
+            .iter()
+            .zip(&st)
+            .map(|(p, &s)| (0..nodes).map(|n| p[(n / s) % p.len()]).collect())
+            .collect();
+        t.fill(py, cols)?;
     }
     let mut w = vec![Vec::new(); horizon];
     for (i, obj) in inputs.unwrap_or_default().iter().enumerate() {
@@ -1195,19 +1615,27 @@ fn solve(
             row.push(x);
         }
     }
-    let pm = PyModel::new(py, model, &problem.inner, w)?;
+    let pm = PyModel::new(py, model, &problem.inner, w, signal_names, terminal.clone())?;
     let mut solver = Solver::<PyModel>::new(problem.inner.clone(), horizon).map_err(errors::dp)?;
     let stage_inputs = vec![(); horizon];
+    let term: &dyn TerminalCost = match &terminal {
+        Some(t) => &**t,
+        None => &NoTerminalCost,
+    };
+    let term_failed = || {
+        terminal
+            .as_ref()
+            .is_some_and(|t| t.failed.load(Ordering::Relaxed))
+    };
     let outcome = py.detach(|| {
         let mut observer = |_: &Progress| {
-            if pm.failed.load(Ordering::Relaxed) {
+            if pm.failed.load(Ordering::Relaxed) || term_failed() {
                 ControlFlow::Break(())
             } else {
                 ControlFlow::Continue(())
             }
         };
-        let mut solution =
-            solver.solve_observed(&pm, &stage_inputs, &NoTerminalCost, &mut observer)?;
+        let mut solution = solver.solve_observed(&pm, &stage_inputs, term, &mut observer)?;
         let report = *solution.report();
         pm.forward.store(true, Ordering::SeqCst);
         let t = solution.simulate(&x0, mode)?;
@@ -1216,12 +1644,18 @@ fn solve(
     if let Some(e) = pm.take_error() {
         return Err(e);
     }
+    if let Some(e) = terminal.as_ref().and_then(|t| t.take_error()) {
+        return Err(e);
+    }
     let (t, report) = outcome.map_err(errors::dp)?;
     Ok(PyDpResult::new(
         &t,
         report.evaluations,
         (
-            pm.python_calls.load(Ordering::Relaxed),
+            pm.python_calls.load(Ordering::Relaxed)
+                + terminal
+                    .as_ref()
+                    .map_or(0, |t| t.python_calls.load(Ordering::Relaxed)),
             pm.python_ns.load(Ordering::Relaxed) as f64 * 1e-9,
         ),
         report.memory_bytes,
@@ -1298,7 +1732,11 @@ mod hev_model;
 /// `python/examples/hev.py` names them: `"level_set"` (renormalised corners),
 /// `"level_set_strict"`, `"dpm_myinf"` (hard target, MyInf 1000), `"hard"` (true infinity),
 /// `"dpm_preset_level_set"`, `"dpm_preset_hard"` (interpolated policy) and
-/// `"dpm_preset_hard_value"` (the DPM preset with MyInf 1000).
+/// `"dpm_preset_hard_value"` (the DPM preset with MyInf 1000), and the boundary line:
+/// `"dpm_preset_boundary_line"` (DPM's: inverted model, moving grid, interpolated policy),
+/// `"dpm_preset_boundary_line_fixed"` (the same on the fixed grid),
+/// `"boundary_line_reachability"` (lines by reachability, moving grid, true infinity) and
+/// `"boundary_line_fixed"` (inverted model, fixed grid, true infinity).
 #[pyfunction]
 #[pyo3(signature = (method = "level_set", stages = None, soc_points = 61, split_points = 21))]
 fn hev_rust(
@@ -1340,11 +1778,45 @@ fn hev_rust(
         "dpm_preset_level_set" => (level_set, Settings::dpm(1000.0), ForwardMode::ValueBased),
         "dpm_preset_hard" => (hard, Settings::dpm(1000.0), ForwardMode::InterpolatedPolicy),
         "dpm_preset_hard_value" => (hard, Settings::dpm(1000.0), ForwardMode::ValueBased),
+        "dpm_preset_boundary_line" => (
+            FinalConstraint::BoundaryLine(BoundaryLine::dpm(target())),
+            Settings::dpm(1000.0),
+            ForwardMode::InterpolatedPolicy,
+        ),
+        "dpm_preset_boundary_line_fixed" => (
+            FinalConstraint::BoundaryLine(BoundaryLine {
+                grid: LineGrid::Fixed,
+                ..BoundaryLine::dpm(target())
+            }),
+            Settings::dpm(1000.0),
+            ForwardMode::InterpolatedPolicy,
+        ),
+        "boundary_line_reachability" => (
+            FinalConstraint::BoundaryLine(BoundaryLine {
+                lines: LineMethod::Reachability {
+                    tolerance: 1e-8,
+                    max_iterations: 40,
+                },
+                ..BoundaryLine::dpm(target())
+            }),
+            Settings::default(),
+            ForwardMode::ValueBased,
+        ),
+        "boundary_line_fixed" => (
+            FinalConstraint::BoundaryLine(BoundaryLine {
+                grid: LineGrid::Fixed,
+                ..BoundaryLine::dpm(target())
+            }),
+            Settings::default(),
+            ForwardMode::ValueBased,
+        ),
         other => {
             return Err(errors::input(format!(
                 "`method` is {other:?}: expected \"level_set\", \"level_set_strict\", \
-                 \"dpm_myinf\", \"hard\", \"dpm_preset_level_set\", \"dpm_preset_hard\" or \
-                 \"dpm_preset_hard_value\""
+                 \"dpm_myinf\", \"hard\", \"dpm_preset_level_set\", \"dpm_preset_hard\", \
+                 \"dpm_preset_hard_value\", \"dpm_preset_boundary_line\", \
+                 \"dpm_preset_boundary_line_fixed\", \"boundary_line_reachability\" or \
+                 \"boundary_line_fixed\""
             )));
         }
     };

@@ -245,3 +245,111 @@ def test_numpy_hev_gives_the_rust_hev_example_cost(method):
     assert res.status == ref.status
     assert res.total_cost == pytest.approx(ref.total_cost, rel=1e-9, abs=1e-12)
     np.testing.assert_allclose(res.states, ref.states, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("method", [
+    "dpm_preset_boundary_line", "dpm_preset_boundary_line_fixed",
+    "boundary_line_reachability", "boundary_line_fixed",
+])
+def test_numpy_hev_boundary_line_gives_the_rust_hev_example_cost(method):
+    import hev  # python/examples/hev.py
+
+    v, a, g = hev.cycle()
+    # The boundary line calls the model at every line state (and, on a moving grid, at every
+    # node): a shorter stretch than the other methods keeps CI's time.
+    n = 61
+    res = dp.solve(hev.hev, hev.problem(method), horizon=n, x0=[0.55],
+                   inputs=[v[:n], a[:n], g[:n]], forward=hev.FORWARD[method])
+    ref = dp.hev_rust(method, stages=n)
+    assert res.status == ref.status == "solved"
+    assert res.total_cost == pytest.approx(ref.total_cost, rel=1e-9, abs=1e-12)
+    np.testing.assert_allclose(res.states, ref.states, rtol=1e-9, atol=1e-12)
+
+
+def test_boundary_line_options_are_checked():
+    with pytest.raises(lifedrive.errors.InputError, match="lines"):
+        dp.FinalConstraint.boundary_line([0.55], [0.56], lines="guess")
+    with pytest.raises(lifedrive.errors.InputError, match="grid"):
+        dp.FinalConstraint.boundary_line([0.55], [0.56], grid="wobbly")
+    # Two states: the method is for one state only (the Rust crate's error).
+    with pytest.raises(lifedrive.errors.InputError, match="one"):
+        dp.Problem([dp.Axis.uniform("a", 0, 1, 3), dp.Axis.uniform("b", 0, 1, 3)],
+                   [dp.Axis.uniform("u", 0, 1, 3)],
+                   final_constraint=dp.FinalConstraint.boundary_line([0.5, 0.5], [1, 1]))
+
+
+def _small_tanks(final=None, **kw):
+    return dp.Problem(
+        states=[dp.Axis.uniform("x1", 0.0, 1.0, 11), dp.Axis.uniform("x2", 0.0, 1.0, 11)],
+        controls=[dp.Axis.uniform("u1", 0.0, 1.0, 5), dp.Axis.uniform("u2", 0.0, 1.0, 5)],
+        final_constraint=final, **kw,
+    )
+
+
+def test_terminal_cost_callback_equals_the_cost_folded_into_the_last_stage():
+    h = 60
+
+    def terminal(x):
+        return 2.0 * (x[0] - 0.8) ** 2 + np.abs(x[1] - 0.6)
+
+    def folded(k, x, u, w):
+        xn, cost, bad = two_tanks.two_tanks(k, x, u, w)
+        return xn, cost + terminal(xn) if k == h - 1 else cost, bad
+
+    res = dp.solve(two_tanks.two_tanks, _small_tanks(), horizon=h, x0=[0.0, 0.0], terminal=terminal)
+    ref = dp.solve(folded, _small_tanks(), horizon=h, x0=[0.0, 0.0])
+    assert res.status == ref.status == "solved"
+    # The controls are used (the terminal cost pulls the tanks up), and the terminal cost is
+    # reported apart from the stage costs.
+    assert res.controls.max() > 0
+    assert res.terminal_cost == pytest.approx(terminal(res.states[-1]), rel=1e-12)
+    assert res.total_cost == pytest.approx(ref.total_cost, rel=1e-12)
+    np.testing.assert_allclose(res.states, ref.states, rtol=0, atol=1e-12)
+    # A bad terminal callback raises with its own message.
+    with pytest.raises(lifedrive.errors.ModelError, match="terminal"):
+        dp.solve(two_tanks.two_tanks, _small_tanks(), horizon=3, x0=[0.0, 0.0],
+                 terminal=lambda x: np.zeros(3))
+    with pytest.raises(ZeroDivisionError):
+        dp.solve(two_tanks.two_tanks, _small_tanks(), horizon=3, x0=[0.0, 0.0],
+                 terminal=lambda x: 1 / 0)
+
+
+def test_recorded_signals_follow_the_forward_pass():
+    def model(k, x, u, w):
+        xn, cost, bad = two_tanks.two_tanks(k, x, u, w)
+        return xn, cost, bad, (u[0] * u[1] + 0.0 * x[0], xn[0] - x[0])
+
+    res = dp.solve(model, _small_tanks(dp.level_set([0.5, 0.5], [1.0, 1.0])), horizon=200,
+                   x0=[0.0, 0.0], signals=["inflow_1", "rise_1"])
+    assert res.status == "solved"
+    assert res.signal_names == ["inflow_1", "rise_1"]
+    assert res.signals.shape == (200, 2)
+    np.testing.assert_allclose(res.signals[:, 0], res.controls[:, 0] * res.controls[:, 1], atol=1e-15)
+    np.testing.assert_allclose(res.signals[:, 1], np.diff(res.states[:, 0]), atol=1e-12)
+    assert res.to_dict()["signal_names"] == ["inflow_1", "rise_1"]
+    # Without signals a model returns three outputs; asked for signals it must return them.
+    with pytest.raises(lifedrive.errors.ModelError, match="signals"):
+        dp.solve(two_tanks.two_tanks, _small_tanks(), horizon=3, x0=[0.0, 0.0], signals=["s"])
+
+
+def test_target_tolerance_and_memory_limit_are_settings():
+    final = dp.hard([0.5, 0.5], [1.0, 1.0])
+    with pytest.raises(lifedrive.errors.InputError, match="max_memory_bytes|memory"):
+        dp.solve(two_tanks.two_tanks, _small_tanks(final, max_memory_bytes=1000), horizon=200,
+                 x0=[0.0, 0.0])
+    with pytest.raises(lifedrive.errors.InputError, match="target_tolerance"):
+        _small_tanks(final, target_tolerance=-1.0)
+
+    def integrator(k, x, u, w):
+        return (x[0] + u[0],), u[0] + 0.0 * x[0], None
+
+    def problem(**kw):
+        # Three steps of at most 0.15 end at 0.45 at best: 0.05 short of the target.
+        return dp.Problem([dp.Axis.uniform("x", 0.0, 1.0, 21)], [dp.Axis.uniform("u", 0.0, 0.15, 4)],
+                          final_constraint=dp.hard([0.5], [1.0]), **kw)
+
+    strict = dp.solve(integrator, problem(), horizon=3, x0=[0.0])
+    loose = dp.solve(integrator, problem(target_tolerance=0.06), horizon=3, x0=[0.0])
+    assert strict.status != "solved"
+    assert loose.status == "solved"
+    assert loose.states[-1, 0] == pytest.approx(0.45)

@@ -60,6 +60,19 @@ def test_local_pool_equals_serial_to_the_last_digit(short_cycles, maps_dir, tmp_
     assert by[(10.0, 1900.0, c, b)]["energy_kwh"] < by[(10.0, None, c, b)]["energy_kwh"]
 
 
+def test_worker_threads_are_a_setting_that_does_not_change_the_results(short_cycles, maps_dir):
+    pts = sweep.grid(sun_face_width_mm=[10.0, 12.5], cycle=short_cycles[:1],
+                     beta=[ems.paper_beta(1), ems.paper_beta(14)])
+    # Serial on all cores (the default), serial on one thread, two workers of two threads.
+    default = sweep.run(pts, maps_dir, workers=1, progress=False)
+    one = sweep.run(pts, maps_dir, workers=1, threads=1, progress=False)
+    two = sweep.run(pts, maps_dir, workers=2, threads=2, progress=False)
+    assert default == one == two
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError, match="threads"):
+            sweep.run(pts, maps_dir, workers=1, threads=bad, progress=False)
+
+
 def cli(root, *args):
     cmd = ["cargo", "run", "--quiet", "--release", "-p", "speed4e", "--"] + list(args)
     out = subprocess.run(cmd, cwd=root, check=True, capture_output=True, text=True, env=os.environ)
