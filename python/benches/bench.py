@@ -96,9 +96,15 @@ def main():
         f"**{sw['seconds']:.1f} s on 2 local workers** "
         f"({sw['seconds'] / sw['points'] * 1e3:.2f} ms per point). Scaling on the first "
         f"{sw['scaling_designs']} designs ({sw['scaling_points']} points): "
-        f"{sw['one']:.1f} s on 1 worker (serial), {sw['two']:.1f} s on 2 workers, "
-        f"{sw['one'] / sw['two']:.2f}x; the tables are equal to the last digit either way "
-        f"({'checked' if sw['equal'] else 'NOT EQUAL'}).",
+        f"{sw['one']:.1f} s on 1 worker (serial, one Rust thread, {sw['one_cpu']:.1f} s CPU), "
+        f"{sw['two']:.1f} s on 2 workers (one Rust thread each, the default with several "
+        f"workers), {sw['one'] / sw['two']:.2f}x; the tables are equal to the last digit either "
+        f"way ({'checked' if sw['equal'] else 'NOT EQUAL'}). Each job runs on one thread and the "
+        "pool runs two at a time (a job sends only its parameters and gets its rows back), so "
+        "the scaling is that of the CPU the machine gives: under Linux's autogroup scheduling "
+        f"(on here: {autogroup()}) all processes of one session share one slice of a loaded "
+        "machine, and a second worker gets no more CPU when the load is far above the core "
+        "count (the 1.01x of an earlier run at load 17 was that, not a serialisation).",
         "",
         f"The numpy two-tank costs {res.total_cost:.6f} (Rust model {ref.total_cost:.6f}, analytic "
         f"2 ln 2 = 1.386294) with {res.python_calls} model calls (one per backward stage on the "
@@ -154,17 +160,26 @@ def sweep_timing(designs):
     seconds = time.perf_counter() - t0
     failed = {(r["sun_face_width_mm"], r["pinion_face_width_mm"], r["cycle"]) for r in rows if r["error"]}
     few = pts(pairs[:20])
-    t0 = time.perf_counter()
-    serial = sweep.run(few, maps, workers=1, progress=False, on_error="record")
-    one = time.perf_counter() - t0
+    t0, c0 = time.perf_counter(), time.process_time()
+    serial = sweep.run(few, maps, workers=1, threads=1, progress=False, on_error="record")
+    one, one_cpu = time.perf_counter() - t0, time.process_time() - c0
     t0 = time.perf_counter()
     pooled = sweep.run(few, maps, workers=2, progress=False, on_error="record")
     two = time.perf_counter() - t0
     return {
         "designs": len(pairs), "cycles": cyc, "points": len(every), "jobs": len(sweep.jobs(every)),
         "seconds": seconds, "scaling_designs": min(20, len(pairs)), "scaling_points": len(few),
-        "one": one, "two": two, "equal": serial == pooled, "failed_jobs": len(failed),
+        "one": one, "one_cpu": one_cpu, "two": two, "equal": serial == pooled,
+        "failed_jobs": len(failed),
     }
+
+
+def autogroup():
+    try:
+        return "sched_autogroup_enabled = " + pathlib.Path(
+            "/proc/sys/kernel/sched_autogroup_enabled").read_text().strip()
+    except OSError:
+        return "unknown"
 
 
 def fmt(load):

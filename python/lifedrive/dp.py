@@ -18,7 +18,11 @@ nodes and controls run with the first axis fastest. The Rust engine calls the fu
 stage of the backward pass and caches its arrays, so its inner loop never calls Python; the
 forward pass calls it once per stage with one row (``n_nodes = 1``) at the actual state. A fresh
 output array (one only the returned tuple references) is read in place, not copied; an array
-the model also keeps elsewhere is copied, so a model may reuse its own buffers safely.
+the model also keeps elsewhere is copied, so a model may reuse its own buffers safely. On more
+than one thread (``Problem(threads=...)`` not 1) the call for stage ``k - 1`` runs on a thread of
+its own while the engine works on stage ``k``, so the Python time overlaps the engine's; numpy
+releases the GIL in its loops, so the model may then run for two stages at once: it must be a
+function of its arguments (as DPM's are), keeping no state between calls.
 
 A terminal cost ``F(x_N)`` is ``solve(..., terminal=F)``: ``F(x)`` gets a tuple of arrays of one
 shape (one per state) and returns the costs in that shape; it is called once on every state the

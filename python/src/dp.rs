@@ -481,6 +481,14 @@ struct Row {
 /// interleave their states, so one row would be recomputed at almost every step.
 const ROWS_KEPT: usize = 8;
 
+/// The channels to the prefetch thread (see [`PyModel::next_table`]).
+struct Prefetch {
+    requests: std::sync::mpsc::Sender<usize>,
+    results: std::sync::mpsc::Receiver<(usize, PyResult<Arc<StageTable>>)>,
+    /// The stage asked for and not yet received.
+    pending: Option<usize>,
+}
+
 /// What one model call returns, converted.
 struct Outputs {
     cost: Out,
@@ -511,6 +519,10 @@ struct PyModel {
     signal_names: Vec<&'static str>,
     /// The Python terminal cost, if any (its cache is filled from the last stage's table).
     terminal: Option<Arc<PyTerminal>>,
+    /// The prefetch thread's channels while one runs (a solve on more than one thread).
+    prefetch: Mutex<Option<Prefetch>>,
+    /// The first stage the backward pass computes on the grid (0, or 1 without stage 0).
+    first_grid_stage: usize,
     error: Mutex<Option<PyErr>>,
     failed: AtomicBool,
     forward: AtomicBool,
@@ -664,6 +676,8 @@ impl PyModel {
             rows: Mutex::new(std::collections::VecDeque::with_capacity(ROWS_KEPT)),
             signal_names,
             terminal,
+            prefetch: Mutex::new(None),
+            first_grid_stage: usize::from(!problem.settings().stage_zero_on_grid),
             error: Mutex::new(None),
             failed: AtomicBool::new(false),
             forward: AtomicBool::new(false),
@@ -914,6 +928,50 @@ impl PyModel {
                 control_ok,
             }))
         })
+    }
+
+    /// The table of `stage`: the one the prefetcher computed, if it was asked for this stage, or
+    /// a call now; then the prefetcher is asked for `stage - 1`, which the backward pass needs
+    /// next, so that the Python call overlaps the engine's work on this stage.
+    fn next_table(&self, stage: usize) -> PyResult<Arc<StageTable>> {
+        let Ok(mut pf) = self.prefetch.lock() else {
+            return self.stage_table(stage);
+        };
+        let Some(p) = pf.as_mut() else {
+            return self.stage_table(stage);
+        };
+        let table = match p.pending.take() {
+            Some(s) if s == stage => match p.results.recv() {
+                Ok((_, r)) => r?,
+                // The prefetcher is gone (it cannot be while `pf` holds its channel): call now.
+                Err(_) => self.stage_table(stage)?,
+            },
+            Some(_) => {
+                // A stage the engine did not ask for next: drop its result, call now.
+                let _ = p.results.recv();
+                self.stage_table(stage)?
+            }
+            None => self.stage_table(stage)?,
+        };
+        if stage > self.first_grid_stage && p.requests.send(stage - 1).is_ok() {
+            p.pending = Some(stage - 1);
+        }
+        Ok(table)
+    }
+
+    /// Serves the prefetch requests until the model's request channel closes (see
+    /// [`PyModel::next_table`]); run on a thread of its own for the length of a solve.
+    fn serve_prefetch(
+        &self,
+        requests: std::sync::mpsc::Receiver<usize>,
+        results: std::sync::mpsc::Sender<(usize, PyResult<Arc<StageTable>>)>,
+    ) {
+        // Every request gets its answer (the engine may be waiting for it), even after a failure.
+        for stage in requests {
+            if results.send((stage, self.stage_table(stage))).is_err() {
+                break;
+            }
+        }
     }
 
     /// The outputs at an off-grid state (forward pass), one model call per stage and state: on
@@ -1280,7 +1338,7 @@ impl Model for PyModel {
         };
         let table = match &*cache {
             Some(t) if t.stage == stage => t.clone(),
-            _ => match self.stage_table(stage) {
+            _ => match self.next_table(stage) {
                 Ok(t) => {
                     *cache = Some(t.clone());
                     t
@@ -1627,19 +1685,43 @@ fn solve(
             .as_ref()
             .is_some_and(|t| t.failed.load(Ordering::Relaxed))
     };
+    // On more than one thread, the model's call for the next stage runs on a thread of its own
+    // while the engine works on this one; on one thread the calls stay in line (a sweep's
+    // workers keep to their core).
+    let prefetch = problem.inner.settings().threads != Some(1);
     let outcome = py.detach(|| {
-        let mut observer = |_: &Progress| {
-            if pm.failed.load(Ordering::Relaxed) || term_failed() {
-                ControlFlow::Break(())
-            } else {
-                ControlFlow::Continue(())
+        std::thread::scope(|scope| {
+            if prefetch {
+                let (req_tx, req_rx) = std::sync::mpsc::channel();
+                let (res_tx, res_rx) = std::sync::mpsc::channel();
+                if let Ok(mut slot) = pm.prefetch.lock() {
+                    *slot = Some(Prefetch {
+                        requests: req_tx,
+                        results: res_rx,
+                        pending: None,
+                    });
+                }
+                let pm = &pm;
+                scope.spawn(move || pm.serve_prefetch(req_rx, res_tx));
             }
-        };
-        let mut solution = solver.solve_observed(&pm, &stage_inputs, term, &mut observer)?;
-        let report = *solution.report();
-        pm.forward.store(true, Ordering::SeqCst);
-        let t = solution.simulate(&x0, mode)?;
-        Ok::<_, lifedrive_dp::DpError>((t, report))
+            let mut observer = |_: &Progress| {
+                if pm.failed.load(Ordering::Relaxed) || term_failed() {
+                    ControlFlow::Break(())
+                } else {
+                    ControlFlow::Continue(())
+                }
+            };
+            let solved = solver.solve_observed(&pm, &stage_inputs, term, &mut observer);
+            // Closing the request channel ends the prefetch thread (the scope joins it).
+            if let Ok(mut slot) = pm.prefetch.lock() {
+                *slot = None;
+            }
+            let mut solution = solved?;
+            let report = *solution.report();
+            pm.forward.store(true, Ordering::SeqCst);
+            let t = solution.simulate(&x0, mode)?;
+            Ok::<_, lifedrive_dp::DpError>((t, report))
+        })
     });
     if let Some(e) = pm.take_error() {
         return Err(e);
