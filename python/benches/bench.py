@@ -79,9 +79,11 @@ def main():
         f"| {tt_cpu:.2f} s | {ref_cpu:.2f} s | {tt_cpu / ref_cpu:.2f} |",
         "",
         f"Of the numpy two-tank's {tt_med:.2f} s, {res.python_seconds:.2f} s are spent in the Python "
-        "model and converting its arrays (200 calls on the whole 2601 x 441 grid, 199 at one "
-        "state); the rest is the engine reading the cached tables (one node lookup per state "
-        "node, remembered over its controls). Load average (1 min) "
+        "model and converting its arrays (200 calls on the whole 2601 x 441 grid, on a prefetch "
+        "thread that overlaps the engine's work on the stage before; 199 at one state), wall "
+        "time of that thread; the engine reads the cached tables in place (a fresh numpy output "
+        "is not copied; one node lookup per state node, remembered over its controls). Load "
+        "average (1 min) "
         f"{load_before[0]:.2f} before, {load_mid[0]:.2f} after the two-tank runs. The issue's "
         "target, under 5 s, is a wall time on a quiet 2-core machine; at a load far above the "
         f"core count the CPU time is the steadier figure: {tt_cpu:.1f} s for both threads "

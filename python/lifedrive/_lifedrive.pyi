@@ -254,7 +254,14 @@ class DpResult:
     def to_dict(self) -> Dict[str, Any]:
         """Everything as a plain dict."""
 
-Model = Callable[[int, Tuple[_F64, ...], Tuple[_F64, ...], Tuple[float, ...]], Tuple[Sequence[ArrayLike], ArrayLike, Optional[ArrayLike]]]
+Model = Callable[
+    [int, Tuple[_F64, ...], Tuple[_F64, ...], Tuple[float, ...]],
+    Union[
+        Tuple[Sequence[ArrayLike], ArrayLike, Optional[ArrayLike]],
+        # With solve(..., signals=names): the signals, one array per name.
+        Tuple[Sequence[ArrayLike], ArrayLike, Optional[ArrayLike], Sequence[ArrayLike]],
+    ],
+]
 
 def solve(
     model: Model,
