@@ -273,12 +273,16 @@ def solve(
     forward: str = "value",
     terminal: Optional[Callable[[Tuple[_F64, ...]], ArrayLike]] = None,
     signals: Optional[Sequence[str]] = None,
+    state_bounds: Optional[Callable[[int], Tuple[ArrayLike, ArrayLike]]] = None,
+    control_bounds: Optional[Callable[[int, Tuple[float, ...]], Tuple[ArrayLike, ArrayLike]]] = None,
 ) -> DpResult:
     """Solves ``problem`` over ``horizon`` stages for a vectorised model and simulates from ``x0``.
     ``forward``: ``"value"``, ``"policy"`` or ``"interpolated_policy"``; ``terminal``: a
     vectorised terminal cost ``F(x)`` (a tuple of same-shape arrays in, one array out);
     ``signals``: names of the signals the model returns as a fourth output, recorded along the
-    forward pass (``DpResult.signals``)."""
+    forward pass (``DpResult.signals``); ``state_bounds(k) -> (lo, hi)`` and
+    ``control_bounds(k, w) -> (lo, hi)``: per-stage bounds of the continuous axes (the grids
+    keep their points' count and spacing)."""
 
 def two_tanks_rust(
     states: int = 51,

@@ -47,10 +47,15 @@ then, so an interpolated control the model rules out at the initial state is rep
 ``no_feasible_control`` at stage 0 (a Rust model that rules it out in ``prepare`` gives
 ``initial_state_infeasible``).
 
-Not offered for Python models: per-stage state and control bounds (the Rust ``Model::
-state_bounds`` and ``control_bounds``); a control off the control grid in the backward pass is an
-error. The boundary line's moving grid works but calls the model once per node and stage (its
-nodes are off the axis grid), so it is several times slower than the fixed grid.
+Per-stage bounds (DPM's time-varying grids, the Rust ``Model::state_bounds`` and
+``control_bounds``): ``solve(..., state_bounds=f, control_bounds=g)`` with ``f(k) -> (lo, hi)``
+(one value per state axis, for stages ``0..=horizon``) and ``g(k, w) -> (lo, hi)`` (per control
+axis, stages ``0..horizon-1``, ``w`` the stage's inputs); entries of categorical axes are
+ignored. Each axis keeps its number of points and relative spacing, and the model is called on
+the stage's own grid. With control bounds the next stage is not called ahead (they are asked
+for just before their stage). The boundary line's moving grid works but calls the model once
+per node and stage (its nodes are off the axis grid), so it is several times slower than the
+fixed grid.
 """
 
 from ._lifedrive import Axis, DpResult, FinalConstraint, Problem, hev_rust, solve, two_tanks_rust

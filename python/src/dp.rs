@@ -445,7 +445,12 @@ impl Out {
 
 /// One stage's model outputs on the whole grid, row `node`, column `control`.
 struct StageTable {
+    /// This table's id in the node cache (a stage's grid may differ from another's).
+    id: u64,
     stage: usize,
+    /// The stage's own state and control lookups where per-stage bounds move its grids.
+    states: Option<Vec<Lookup>>,
+    controls: Option<Vec<Lookup>>,
     /// The stage cost, `+inf` where infeasible.
     cost: Out,
     /// The next state, one output per state axis.
@@ -489,6 +494,9 @@ struct Prefetch {
     pending: Option<usize>,
 }
 
+/// The `(lo, hi)` a bounds callback gave, per stage (`None`: not asked, or the axes' own).
+type StageBounds = Mutex<Vec<Option<(Vec<f64>, Vec<f64>)>>>;
+
 /// What one model call returns, converted.
 struct Outputs {
     cost: Out,
@@ -498,8 +506,6 @@ struct Outputs {
 
 /// A vectorised Python model behind the engine's [`Model`] trait.
 struct PyModel {
-    /// This model's id in the node cache.
-    id: u64,
     fun: Py<PyAny>,
     ns: usize,
     n_nodes: usize,
@@ -523,6 +529,14 @@ struct PyModel {
     prefetch: Mutex<Option<Prefetch>>,
     /// The first stage the backward pass computes on the grid (0, or 1 without stage 0).
     first_grid_stage: usize,
+    /// Per-stage bounds callbacks (`state_bounds(k)`, `control_bounds(k, w)`), if any.
+    state_bounds_fn: Option<Py<PyAny>>,
+    control_bounds_fn: Option<Py<PyAny>>,
+    state_axes: Vec<Axis>,
+    control_axes: Vec<Axis>,
+    /// The bounds the callbacks gave, per stage (`None`: the axes' own).
+    stage_state_bounds: StageBounds,
+    stage_control_bounds: StageBounds,
     error: Mutex<Option<PyErr>>,
     failed: AtomicBool,
     forward: AtomicBool,
@@ -535,13 +549,13 @@ struct PyModel {
 const CACHED_STATES: usize = 4;
 
 thread_local! {
-    /// The last `(model id, state, node)` a thread looked up.
+    /// The last `(table id, state, node)` a thread looked up.
     static LAST_NODE: std::cell::Cell<(u64, [f64; CACHED_STATES], Option<usize>)> =
         const { std::cell::Cell::new((0, [f64::NAN; CACHED_STATES], None)) };
 }
 
-/// Ids of the models (never 0, the empty cache's), so that a cache entry of one solve is never
-/// read by another.
+/// Ids of the stage tables (never 0, the empty cache's), so that a node cache entry of one
+/// table (one stage's grid of one solve) is never read for another.
 static MODEL_IDS: AtomicU64 = AtomicU64::new(1);
 
 /// How to find a value's index on one axis: O(1) on a uniform axis, binary search otherwise.
@@ -553,14 +567,13 @@ struct Lookup {
 }
 
 impl Lookup {
-    fn new(axis: &Axis, stride: usize) -> Self {
-        let points = axis.points().to_vec();
-        let uniform = (axis.is_uniform() && points.len() > 1).then(|| {
-            (
-                axis.lo(),
-                (points.len() - 1) as f64 / (axis.hi() - axis.lo()),
-            )
-        });
+    fn from_points(points: Vec<f64>, uniform: bool, stride: usize) -> Self {
+        let (lo, hi) = (
+            points.first().copied().unwrap_or(0.0),
+            points.last().copied().unwrap_or(0.0),
+        );
+        let uniform = (uniform && points.len() > 1 && hi > lo)
+            .then(|| (lo, (points.len() - 1) as f64 / (hi - lo)));
         Self {
             points,
             uniform,
@@ -598,6 +611,61 @@ impl Lookup {
     }
 }
 
+/// The node (`column` true: shape `(n, 1)`) or control (shape `(1, n)`) arrays of a grid with
+/// these axis points, the first axis fastest.
+fn grid_columns(
+    py: Python<'_>,
+    points: &[Vec<f64>],
+    n: usize,
+    column: bool,
+) -> PyResult<Vec<Py<PyAny>>> {
+    let st = strides(points);
+    let mut out = Vec::with_capacity(points.len());
+    for (p, &s) in points.iter().zip(&st) {
+        let v: Vec<f64> = (0..n).map(|i| p[(i / s) % p.len()]).collect();
+        out.push(readonly(py, v, if column { (n, 1) } else { (1, n) })?);
+    }
+    Ok(out)
+}
+
+/// The lookups of axes whose points are `points` (their own, or a stage's).
+fn lookups(axes: &[Axis], points: &[Vec<f64>]) -> Vec<Lookup> {
+    axes.iter()
+        .zip(points)
+        .zip(strides(points))
+        .map(|((a, p), s)| Lookup::from_points(p.clone(), a.is_uniform(), s))
+        .collect()
+}
+
+/// The points of `axis` moved to `[lo, hi]` as the engine moves them (same count and relative
+/// spacing, both ends exact; a categorical axis keeps its values).
+fn stage_points(axis: &Axis, lo: f64, hi: f64) -> Vec<f64> {
+    let own = axis.points();
+    let (own_lo, own_hi) = (axis.lo(), axis.hi());
+    let n = own.len();
+    if axis.is_categorical() || (lo == own_lo && hi == own_hi) {
+        return own.to_vec();
+    }
+    if n == 1 {
+        return vec![lo];
+    }
+    let mut out: Vec<f64> = if axis.is_uniform() {
+        let last = (n - 1) as f64;
+        (0..n)
+            .map(|i| {
+                let t = i as f64 / last;
+                lo * (1.0 - t) + hi * t
+            })
+            .collect()
+    } else {
+        let scale = (hi - lo) / (own_hi - own_lo);
+        own.iter().map(|&p| lo + (p - own_lo) * scale).collect()
+    };
+    out[0] = lo;
+    out[n - 1] = hi;
+    out
+}
+
 fn strides(points: &[Vec<f64>]) -> Vec<usize> {
     let mut s = Vec::with_capacity(points.len());
     let mut acc = 1;
@@ -616,7 +684,9 @@ impl PyModel {
         inputs: Vec<Vec<f64>>,
         signal_names: Vec<&'static str>,
         terminal: Option<Arc<PyTerminal>>,
+        bounds: (Option<Py<PyAny>>, Option<Py<PyAny>>),
     ) -> PyResult<Self> {
+        let horizon = inputs.len();
         let state_points: Vec<Vec<f64>> = problem
             .states()
             .iter()
@@ -628,41 +698,11 @@ impl PyModel {
             .map(|a| a.points().to_vec())
             .collect();
         let (n_nodes, n_ctrl) = (problem.state_nodes(), problem.control_count());
-        let state_strides = strides(&state_points);
-        let control_strides = strides(&control_points);
-        let mut grid_x = Vec::new();
-        for (i, p) in state_points.iter().enumerate() {
-            let col: Vec<f64> = (0..n_nodes)
-                .map(|n| p[(n / state_strides[i]) % p.len()])
-                .collect();
-            grid_x.push(readonly(py, col, (n_nodes, 1))?);
-        }
-        let nu = control_points.len();
-        let mut control_values = vec![0.0; n_ctrl * nu];
-        for c in 0..n_ctrl {
-            for (j, p) in control_points.iter().enumerate() {
-                control_values[c * nu + j] = p[(c / control_strides[j]) % p.len()];
-            }
-        }
-        let mut grid_u = Vec::new();
-        for j in 0..nu {
-            let row: Vec<f64> = (0..n_ctrl).map(|c| control_values[c * nu + j]).collect();
-            grid_u.push(readonly(py, row, (1, n_ctrl))?);
-        }
-        let states: Vec<Lookup> = problem
-            .states()
-            .iter()
-            .zip(&state_strides)
-            .map(|(a, &s)| Lookup::new(a, s))
-            .collect();
-        let controls = problem
-            .controls()
-            .iter()
-            .zip(&control_strides)
-            .map(|(a, &s)| Lookup::new(a, s))
-            .collect();
+        let grid_x = grid_columns(py, &state_points, n_nodes, true)?;
+        let grid_u = grid_columns(py, &control_points, n_ctrl, false)?;
+        let states = lookups(problem.states(), &state_points);
+        let controls = lookups(problem.controls(), &control_points);
         Ok(Self {
-            id: MODEL_IDS.fetch_add(1, Ordering::Relaxed),
             fun,
             ns: state_points.len(),
             n_nodes,
@@ -678,6 +718,12 @@ impl PyModel {
             terminal,
             prefetch: Mutex::new(None),
             first_grid_stage: usize::from(!problem.settings().stage_zero_on_grid),
+            state_bounds_fn: bounds.0,
+            control_bounds_fn: bounds.1,
+            state_axes: problem.states().to_vec(),
+            control_axes: problem.controls().to_vec(),
+            stage_state_bounds: Mutex::new(vec![None; horizon + 1]),
+            stage_control_bounds: Mutex::new(vec![None; horizon]),
             error: Mutex::new(None),
             failed: AtomicBool::new(false),
             forward: AtomicBool::new(false),
@@ -700,18 +746,18 @@ impl PyModel {
         self.error.lock().ok().and_then(|mut e| e.take())
     }
 
-    fn control_index(&self, u: &[f64]) -> Option<usize> {
+    fn control_index(&self, u: &[f64], controls: Option<&[Lookup]>) -> Option<usize> {
         let mut c = 0;
-        for (l, &v) in self.controls.iter().zip(u) {
+        for (l, &v) in controls.unwrap_or(&self.controls).iter().zip(u) {
             c += l.index(v)? * l.stride;
         }
         Some(c)
     }
 
     #[inline]
-    fn node(&self, x: &[f64]) -> Option<usize> {
+    fn node(states: &[Lookup], x: &[f64]) -> Option<usize> {
         let mut n = 0;
-        for (l, &v) in self.states.iter().zip(x) {
+        for (l, &v) in states.iter().zip(x) {
             n += l.index(v)? * l.stride;
         }
         Some(n)
@@ -720,26 +766,82 @@ impl PyModel {
     /// [`PyModel::node`], remembered per thread for the last state: the engine steps every
     /// control of a node in a row, so the lookup runs once per node, not once per evaluation.
     #[inline]
-    fn node_cached(&self, x: &[f64]) -> Option<usize> {
+    fn node_cached(&self, x: &[f64], table: &StageTable) -> Option<usize> {
+        let states = table.states.as_deref().unwrap_or(&self.states);
         if x.len() > CACHED_STATES {
-            return self.node(x);
+            return Self::node(states, x);
         }
         LAST_NODE.with(|last| {
             let (id, key, node) = last.get();
-            if id == self.id && key.get(..x.len()) == Some(x) {
+            if id == table.id && key.get(..x.len()) == Some(x) {
                 return node;
             }
-            let node = self.node(x);
+            let node = Self::node(states, x);
             let mut key = [f64::NAN; CACHED_STATES];
             key[..x.len()].copy_from_slice(x);
-            last.set((self.id, key, node));
+            last.set((table.id, key, node));
             node
         })
     }
 
+    /// The state (`role` "state") or control bounds the Python callback `fun` gives for
+    /// `stage`, written into `lo` and `hi` for the continuous axes, and remembered in `slot`.
+    #[allow(clippy::too_many_arguments)]
+    fn bounds(
+        &self,
+        fun: &Py<PyAny>,
+        inputs: Option<&[f64]>,
+        role: &str,
+        axes: &[Axis],
+        lo: &mut [f64],
+        hi: &mut [f64],
+        slot: &StageBounds,
+        stage: usize,
+    ) {
+        let res = Python::attach(|py| -> PyResult<(Vec<f64>, Vec<f64>)> {
+            let out = match inputs {
+                None => fun.bind(py).call1((stage,))?,
+                Some(w) => fun.bind(py).call1((stage, PyTuple::new(py, w)?))?,
+            };
+            let pair: (Bound<'_, PyAny>, Bound<'_, PyAny>) = out.extract().map_err(|_| {
+                errors::input(format!(
+                    "`{role}_bounds` at stage {stage} must return a pair (lo, hi)"
+                ))
+            })?;
+            let l = arrays::vec_f64(&pair.0, &format!("{role}_bounds lo"))?;
+            let h = arrays::vec_f64(&pair.1, &format!("{role}_bounds hi"))?;
+            if l.len() != axes.len() || h.len() != axes.len() {
+                return Err(errors::input(format!(
+                    "`{role}_bounds` at stage {stage} gave {} and {} values for {} {role} axes",
+                    l.len(),
+                    h.len(),
+                    axes.len()
+                )));
+            }
+            Ok((l, h))
+        });
+        match res {
+            Ok((l, h)) => {
+                for (j, a) in axes.iter().enumerate() {
+                    if !a.is_categorical() {
+                        lo[j] = l[j];
+                        hi[j] = h[j];
+                    }
+                }
+                if let Ok(mut v) = slot.lock()
+                    && let Some(e) = v.get_mut(stage)
+                {
+                    *e = Some((lo.to_vec(), hi.to_vec()));
+                }
+            }
+            Err(e) => self.fail(e),
+        }
+    }
+
     /// Calls the model on `x` (arrays of `rows` rows) and the control grid; returns the costs
     /// (`+inf` where infeasible) and next states, row-major `[row][control]`.
-    /// `u`: `None` for the control grid, or arrays of shape `(1, 1)` for one off-grid control.
+    /// `u`: `None` for the control grid, or arrays of shape `(1, n_ctrl)` (one off-grid control,
+    /// or a stage's own control grid); `n_ctrl` their column count.
     fn call(
         &self,
         py: Python<'_>,
@@ -747,10 +849,11 @@ impl PyModel {
         x: Vec<Py<PyAny>>,
         rows: usize,
         u: Option<Vec<Py<PyAny>>>,
+        n_ctrl: usize,
     ) -> PyResult<Outputs> {
         self.python_calls.fetch_add(1, Ordering::Relaxed);
         let started = std::time::Instant::now();
-        let out = self.call_inner(py, stage, x, rows, u);
+        let out = self.call_inner(py, stage, x, rows, u, n_ctrl);
         let ns = u64::try_from(started.elapsed().as_nanos()).unwrap_or(u64::MAX);
         self.python_ns.fetch_add(ns, Ordering::Relaxed);
         out
@@ -763,10 +866,10 @@ impl PyModel {
         x: Vec<Py<PyAny>>,
         rows: usize,
         u: Option<Vec<Py<PyAny>>>,
+        n_ctrl: usize,
     ) -> PyResult<Outputs> {
         let w = self.inputs.get(stage).cloned().unwrap_or_default();
         let xs = PyTuple::new(py, x)?;
-        let n_ctrl = if u.is_some() { 1 } else { self.n_ctrl };
         let us = match u {
             Some(u) => PyTuple::new(py, u)?,
             None => PyTuple::new(py, self.grid_u.iter().map(|a| a.clone_ref(py)))?,
@@ -901,8 +1004,16 @@ impl PyModel {
 
     fn stage_table(&self, stage: usize) -> PyResult<Arc<StageTable>> {
         Python::attach(|py| {
-            let x = self.grid_x.iter().map(|a| a.clone_ref(py)).collect();
-            let Outputs { cost, next, .. } = self.call(py, stage, x, self.n_nodes, None)?;
+            let (x, states) = match self.stage_grid(py, stage, true)? {
+                Some((arrays, lookups)) => (arrays, Some(lookups)),
+                None => (self.grid_x.iter().map(|a| a.clone_ref(py)).collect(), None),
+            };
+            let (u, controls) = match self.stage_grid(py, stage, false)? {
+                Some((arrays, lookups)) => (Some(arrays), Some(lookups)),
+                None => (None, None),
+            };
+            let Outputs { cost, next, .. } =
+                self.call(py, stage, x, self.n_nodes, u, self.n_ctrl)?;
             if let Some(t) = &self.terminal
                 && stage + 1 == self.inputs.len()
             {
@@ -922,12 +1033,45 @@ impl PyModel {
                 }
             }
             Ok(Arc::new(StageTable {
+                id: MODEL_IDS.fetch_add(1, Ordering::Relaxed),
+                states,
+                controls,
                 stage,
                 cost,
                 next,
                 control_ok,
             }))
         })
+    }
+
+    /// The arrays and lookups of stage `stage`'s own state (`states` true) or control grid, if
+    /// its bounds callback moved it; `None`: the axes' own grid.
+    #[allow(clippy::type_complexity)]
+    fn stage_grid(
+        &self,
+        py: Python<'_>,
+        stage: usize,
+        states: bool,
+    ) -> PyResult<Option<(Vec<Py<PyAny>>, Vec<Lookup>)>> {
+        let (slot, axes, n) = if states {
+            (&self.stage_state_bounds, &self.state_axes, self.n_nodes)
+        } else {
+            (&self.stage_control_bounds, &self.control_axes, self.n_ctrl)
+        };
+        let bounds = slot
+            .lock()
+            .ok()
+            .and_then(|v| v.get(stage).cloned().flatten());
+        let Some((lo, hi)) = bounds else {
+            return Ok(None);
+        };
+        let points: Vec<Vec<f64>> = axes
+            .iter()
+            .enumerate()
+            .map(|(j, a)| stage_points(a, lo[j], hi[j]))
+            .collect();
+        let arrays = grid_columns(py, &points, n, states)?;
+        Ok(Some((arrays, lookups(axes, &points))))
     }
 
     /// The table of `stage`: the one the prefetcher computed, if it was asked for this stage, or
@@ -1008,7 +1152,8 @@ impl PyModel {
                         }
                         Some(us)
                     };
-                    let out = self.call(py, stage, cols, 1, controls)?;
+                    let n = if controls.is_some() { 1 } else { self.n_ctrl };
+                    let out = self.call(py, stage, cols, 1, controls, n)?;
                     Ok(Row {
                         stage,
                         x: x.to_vec(),
@@ -1311,26 +1456,19 @@ impl Model for PyModel {
         }
         let forward = self.forward.load(Ordering::Relaxed);
         data.off_grid_u.clear();
-        let c = match self.control_index(u) {
-            Some(c) => c,
-            None if forward => {
-                // DPM's interpolated policy: the model is called at this very control in
-                // `step` (its feasibility is known only with the state).
-                data.off_grid_u.extend_from_slice(u);
-                0
-            }
-            None => {
-                self.fail(errors::input(format!(
-                    "stage {stage}: control {u:?} is not on the control grid (per-stage \
-                     control bounds are not supported for Python models)"
-                )));
-                return false;
-            }
-        };
-        data.control = c;
         if forward {
-            // Forward passes evaluate off-grid states only: no whole-grid call.
+            // Forward passes evaluate off-grid states only: no whole-grid call. A control off
+            // the axes' grid (DPM's interpolated policy, or a grid moved by `control_bounds`)
+            // is passed to the model as it is, in `step` (its feasibility is known only with
+            // the state).
             data.table = None;
+            match self.control_index(u, None) {
+                Some(c) if self.control_bounds_fn.is_none() => data.control = c,
+                _ => {
+                    data.off_grid_u.extend_from_slice(u);
+                    data.control = 0;
+                }
+            }
             return true;
         }
         let Ok(mut cache) = self.cache.lock() else {
@@ -1349,9 +1487,48 @@ impl Model for PyModel {
                 }
             },
         };
+        drop(cache);
+        let Some(c) = self.control_index(u, table.controls.as_deref()) else {
+            self.fail(errors::input(format!(
+                "stage {stage}: control {u:?} is not on the stage's control grid"
+            )));
+            return false;
+        };
+        data.control = c;
         let ok = table.control_ok.get(c).copied().unwrap_or(false);
         data.table = Some(table);
         ok
+    }
+
+    fn state_bounds(&self, stage: usize, lo: &mut [f64], hi: &mut [f64]) {
+        if let Some(f) = &self.state_bounds_fn {
+            self.bounds(
+                f,
+                None,
+                "state",
+                &self.state_axes,
+                lo,
+                hi,
+                &self.stage_state_bounds,
+                stage,
+            );
+        }
+    }
+
+    fn control_bounds(&self, stage: usize, _input: &(), lo: &mut [f64], hi: &mut [f64]) {
+        if let Some(f) = &self.control_bounds_fn {
+            let w = self.inputs.get(stage).map_or(&[][..], Vec::as_slice);
+            self.bounds(
+                f,
+                Some(w),
+                "control",
+                &self.control_axes,
+                lo,
+                hi,
+                &self.stage_control_bounds,
+                stage,
+            );
+        }
     }
 
     fn step(
@@ -1364,7 +1541,9 @@ impl Model for PyModel {
         x_next: &mut [f64],
     ) -> Option<f64> {
         let c = data.control;
-        if let (Some(t), Some(n)) = (&data.table, self.node_cached(x)) {
+        if let Some(t) = &data.table
+            && let Some(n) = self.node_cached(x, t)
+        {
             let cost = t.cost.at(n, c);
             if cost == f64::INFINITY {
                 return None;
@@ -1606,10 +1785,11 @@ fn intern(name: &str) -> &'static str {
 /// Solves `problem` over `horizon` stages for the vectorised Python `model` and simulates from
 /// `x0` (see the module docs of `lifedrive.dp`); `terminal`: a vectorised terminal cost
 /// `F(x)`; `signals`: the names of the signals the model returns as a fourth output, recorded
-/// along the forward pass.
+/// along the forward pass; `state_bounds(k)` and `control_bounds(k, w)`: per-stage bounds
+/// `(lo, hi)` of the continuous axes.
 #[pyfunction]
 #[pyo3(signature = (model, problem, horizon, x0, *, inputs = None, forward = "value",
-    terminal = None, signals = None))]
+    terminal = None, signals = None, state_bounds = None, control_bounds = None))]
 #[allow(clippy::too_many_arguments)]
 fn solve(
     py: Python<'_>,
@@ -1621,6 +1801,8 @@ fn solve(
     forward: &str,
     terminal: Option<Py<PyAny>>,
     signals: Option<Vec<String>>,
+    state_bounds: Option<Py<PyAny>>,
+    control_bounds: Option<Py<PyAny>>,
 ) -> PyResult<PyDpResult> {
     let mode = forward_mode(forward)?;
     let x0 = arrays::finite_vec(x0, "x0")?;
@@ -1635,6 +1817,16 @@ fn solve(
         return Err(errors::input(
             "`terminal` must be None or callable as terminal(x)",
         ));
+    }
+    for (name, f) in [
+        ("state_bounds", &state_bounds),
+        ("control_bounds", &control_bounds),
+    ] {
+        if let Some(f) = f
+            && !f.bind(py).is_callable()
+        {
+            return Err(errors::input(format!("`{name}` must be None or callable")));
+        }
     }
     let signal_names: Vec<&'static str> = signals
         .unwrap_or_default()
@@ -1673,7 +1865,16 @@ fn solve(
             row.push(x);
         }
     }
-    let pm = PyModel::new(py, model, &problem.inner, w, signal_names, terminal.clone())?;
+    let has_control_bounds = control_bounds.is_some();
+    let pm = PyModel::new(
+        py,
+        model,
+        &problem.inner,
+        w,
+        signal_names,
+        terminal.clone(),
+        (state_bounds, control_bounds),
+    )?;
     let mut solver = Solver::<PyModel>::new(problem.inner.clone(), horizon).map_err(errors::dp)?;
     let stage_inputs = vec![(); horizon];
     let term: &dyn TerminalCost = match &terminal {
@@ -1687,8 +1888,9 @@ fn solve(
     };
     // On more than one thread, the model's call for the next stage runs on a thread of its own
     // while the engine works on this one; on one thread the calls stay in line (a sweep's
-    // workers keep to their core).
-    let prefetch = problem.inner.settings().threads != Some(1);
+    // workers keep to their core). Control bounds are asked for stage by stage, just before
+    // the stage, so a stage with them cannot be called ahead.
+    let prefetch = problem.inner.settings().threads != Some(1) && !has_control_bounds;
     let outcome = py.detach(|| {
         std::thread::scope(|scope| {
             if prefetch {

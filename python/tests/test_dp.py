@@ -353,3 +353,41 @@ def test_target_tolerance_and_memory_limit_are_settings():
     assert strict.status != "solved"
     assert loose.status == "solved"
     assert loose.states[-1, 0] == pytest.approx(0.45)
+
+
+def test_per_stage_bounds_move_the_grids_as_an_axis_of_those_bounds_would():
+    def integrator(k, x, u, w):
+        return (x[0] + u[0],), (u[0] - w[0]) ** 2 + 0.1 * x[0] ** 2, None
+
+    h = 12
+    w = np.linspace(0.0, 0.3, h)
+
+    def problem(x_lo, x_hi, u_lo, u_hi):
+        return dp.Problem([dp.Axis.uniform("x", x_lo, x_hi, 41)], [dp.Axis.uniform("u", u_lo, u_hi, 9)],
+                          final_constraint=dp.level_set([0.5], [0.7]))
+
+    # Constant bounds inside the axes equal axes of those bounds, to the last digit.
+    moved = dp.solve(integrator, problem(-1.0, 2.0, -1.0, 1.0), horizon=h, x0=[0.0], inputs=[w],
+                     state_bounds=lambda k: ([-0.5], [1.5]),
+                     control_bounds=lambda k, w: ([-0.2], [0.4]))
+    plain = dp.solve(integrator, problem(-0.5, 1.5, -0.2, 0.4), horizon=h, x0=[0.0], inputs=[w])
+    assert moved.status == plain.status == "solved"
+    assert moved.total_cost == plain.total_cost
+    np.testing.assert_array_equal(moved.states, plain.states)
+    np.testing.assert_array_equal(moved.controls, plain.controls)
+
+    # Bounds that vary per stage (the control bound reads the stage's input): every control
+    # lies in its stage's bounds.
+    def u_bounds(k, w):
+        return [0.0], [0.05 + w[0]]
+
+    varying = dp.solve(integrator, problem(-0.5, 1.5, -1.0, 1.0), horizon=h, x0=[0.0], inputs=[w],
+                       control_bounds=u_bounds)
+    assert varying.status == "solved"
+    assert np.all(varying.controls[:, 0] >= -1e-12)
+    assert np.all(varying.controls[:, 0] <= 0.05 + w + 1e-12)
+
+    # A bad bounds callback raises with the stage named.
+    with pytest.raises(lifedrive.errors.InputError, match="control_bounds"):
+        dp.solve(integrator, problem(-0.5, 1.5, -1.0, 1.0), horizon=h, x0=[0.0], inputs=[w],
+                 control_bounds=lambda k, w: 0.3)
