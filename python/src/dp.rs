@@ -405,9 +405,9 @@ impl Out {
         }
     }
 
-    /// `arr` read in place if it is C-contiguous, owns its data and is referenced only by the
-    /// model's returned tuple and `arr` itself (`refs`: the references that are ours); `None`
-    /// otherwise (the caller copies).
+    /// `arr` (a borrow of `obj`) read in place if it is C-contiguous, owns its data and is
+    /// referenced only by the model's returned tuple, `obj` and `arr` (`refs`: the references
+    /// that are ours besides `arr`'s); `None` otherwise (the caller copies).
     fn borrowed(
         obj: &Bound<'_, PyAny>,
         arr: &PyReadonlyArray2<'_, f64>,
@@ -415,7 +415,8 @@ impl Out {
         row_stride: usize,
         col_stride: usize,
     ) -> Option<Self> {
-        let shared = refcnt(obj) > refs;
+        // `arr` holds a reference of its own.
+        let shared = refcnt(obj) > refs + 1;
         let view = obj.getattr("base").map_or(true, |b| !b.is_none());
         if shared || view {
             return None;
