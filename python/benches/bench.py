@@ -79,9 +79,11 @@ def main():
         f"| {tt_cpu:.2f} s | {ref_cpu:.2f} s | {tt_cpu / ref_cpu:.2f} |",
         "",
         f"Of the numpy two-tank's {tt_med:.2f} s, {res.python_seconds:.2f} s are spent in the Python "
-        "model and converting its arrays (200 calls on the whole 2601 x 441 grid, 199 at one "
-        "state); the rest is the engine reading the cached tables (one node lookup per state "
-        "node, remembered over its controls). Load average (1 min) "
+        "model and converting its arrays (200 calls on the whole 2601 x 441 grid, on a prefetch "
+        "thread that overlaps the engine's work on the stage before; 199 at one state), wall "
+        "time of that thread; the engine reads the cached tables in place (a fresh numpy output "
+        "is not copied; one node lookup per state node, remembered over its controls). Load "
+        "average (1 min) "
         f"{load_before[0]:.2f} before, {load_mid[0]:.2f} after the two-tank runs. The issue's "
         "target, under 5 s, is a wall time on a quiet 2-core machine; at a load far above the "
         f"core count the CPU time is the steadier figure: {tt_cpu:.1f} s for both threads "
@@ -96,9 +98,15 @@ def main():
         f"**{sw['seconds']:.1f} s on 2 local workers** "
         f"({sw['seconds'] / sw['points'] * 1e3:.2f} ms per point). Scaling on the first "
         f"{sw['scaling_designs']} designs ({sw['scaling_points']} points): "
-        f"{sw['one']:.1f} s on 1 worker (serial), {sw['two']:.1f} s on 2 workers, "
-        f"{sw['one'] / sw['two']:.2f}x; the tables are equal to the last digit either way "
-        f"({'checked' if sw['equal'] else 'NOT EQUAL'}).",
+        f"{sw['one']:.1f} s on 1 worker (serial, one Rust thread, {sw['one_cpu']:.1f} s CPU), "
+        f"{sw['two']:.1f} s on 2 workers (one Rust thread each, the default with several "
+        f"workers), {sw['one'] / sw['two']:.2f}x; the tables are equal to the last digit either "
+        f"way ({'checked' if sw['equal'] else 'NOT EQUAL'}). Each job runs on one thread and the "
+        "pool runs two at a time (a job sends only its parameters and gets its rows back), so "
+        "the scaling is that of the CPU the machine gives: under Linux's autogroup scheduling "
+        f"(on here: {autogroup()}) all processes of one session share one slice of a loaded "
+        "machine, and a second worker gets no more CPU when the load is far above the core "
+        "count (the 1.01x of an earlier run at load 17 was that, not a serialisation).",
         "",
         f"The numpy two-tank costs {res.total_cost:.6f} (Rust model {ref.total_cost:.6f}, analytic "
         f"2 ln 2 = 1.386294) with {res.python_calls} model calls (one per backward stage on the "
@@ -154,17 +162,26 @@ def sweep_timing(designs):
     seconds = time.perf_counter() - t0
     failed = {(r["sun_face_width_mm"], r["pinion_face_width_mm"], r["cycle"]) for r in rows if r["error"]}
     few = pts(pairs[:20])
-    t0 = time.perf_counter()
-    serial = sweep.run(few, maps, workers=1, progress=False, on_error="record")
-    one = time.perf_counter() - t0
+    t0, c0 = time.perf_counter(), time.process_time()
+    serial = sweep.run(few, maps, workers=1, threads=1, progress=False, on_error="record")
+    one, one_cpu = time.perf_counter() - t0, time.process_time() - c0
     t0 = time.perf_counter()
     pooled = sweep.run(few, maps, workers=2, progress=False, on_error="record")
     two = time.perf_counter() - t0
     return {
         "designs": len(pairs), "cycles": cyc, "points": len(every), "jobs": len(sweep.jobs(every)),
         "seconds": seconds, "scaling_designs": min(20, len(pairs)), "scaling_points": len(few),
-        "one": one, "two": two, "equal": serial == pooled, "failed_jobs": len(failed),
+        "one": one, "one_cpu": one_cpu, "two": two, "equal": serial == pooled,
+        "failed_jobs": len(failed),
     }
+
+
+def autogroup():
+    try:
+        return "sched_autogroup_enabled = " + pathlib.Path(
+            "/proc/sys/kernel/sched_autogroup_enabled").read_text().strip()
+    except OSError:
+        return "unknown"
 
 
 def fmt(load):
