@@ -1375,8 +1375,27 @@ fn minimise<M: Model, N: NextValue, const LS: bool, const DPM: bool>(
             let controls_block = ControlBlock::of_stage(controls, env.u, nu, env.data);
             env.model
                 .step_block(env.stage, x, env.input, &controls_block, xs, costs);
-            for (j, (&c, &cost)) in controls.iter().zip(costs.iter()).enumerate() {
-                let xn = &mut xs[j * nx..(j + 1) * nx];
+            if nx == 0 {
+                for (&c, &cost) in controls.iter().zip(costs.iter()) {
+                    sel.consider::<M, N, LS>(
+                        env,
+                        next,
+                        c,
+                        Some(cost),
+                        &mut [],
+                        cell,
+                        nan,
+                        node,
+                        dpm,
+                    );
+                }
+                continue;
+            }
+            for ((&c, &cost), xn) in controls
+                .iter()
+                .zip(costs.iter())
+                .zip(xs.chunks_exact_mut(nx))
+            {
                 sel.consider::<M, N, LS>(env, next, c, Some(cost), xn, cell, nan, node, dpm);
             }
         }
