@@ -119,6 +119,12 @@ pub struct ClosedLoop {
     pub(crate) timing: TimingStats,
 }
 
+/// Row `j` of a row-major buffer of rows of `width` values, `None` past its end.
+fn row(values: &[f64], width: usize, j: usize) -> Option<&[f64]> {
+    let start = j.checked_mul(width)?;
+    values.get(start..start.checked_add(width)?)
+}
+
 impl ClosedLoop {
     /// An empty result whose buffers [`Run::execute_into`](crate::Run::execute_into) fills and
     /// reuses.
@@ -136,26 +142,21 @@ impl ClosedLoop {
         self.stage_costs.len()
     }
 
-    /// State at step `j` (`0..=steps()`); empty out of range.
-    pub fn state(&self, j: usize) -> &[f64] {
-        self.states
-            .get(j * self.nx..(j + 1) * self.nx)
-            .unwrap_or(&[])
+    /// State at step `j` (`0..=steps()`); `None` out of range (as the DP's
+    /// `Trajectory::state`), so a caller's off-by-one is not read as an empty state.
+    pub fn state(&self, j: usize) -> Option<&[f64]> {
+        (j <= self.steps()).then(|| row(&self.states, self.nx, j))?
     }
 
-    /// Control applied at step `j`; empty out of range.
-    pub fn control(&self, j: usize) -> &[f64] {
-        self.controls
-            .get(j * self.nu..(j + 1) * self.nu)
-            .unwrap_or(&[])
+    /// Control applied at step `j` (`0..steps()`); `None` out of range.
+    pub fn control(&self, j: usize) -> Option<&[f64]> {
+        (j < self.steps()).then(|| row(&self.controls, self.nu, j))?
     }
 
     /// The plant's signals at step `j` (in [`Plant::signal_names`](crate::Plant::signal_names)
-    /// order); empty out of range.
-    pub fn signals(&self, j: usize) -> &[f64] {
-        self.signals
-            .get(j * self.ns..(j + 1) * self.ns)
-            .unwrap_or(&[])
+    /// order); `None` out of range.
+    pub fn signals(&self, j: usize) -> Option<&[f64]> {
+        (j < self.steps()).then(|| row(&self.signals, self.ns, j))?
     }
 
     /// One named signal over all steps, or `None` if the plant has no such signal.

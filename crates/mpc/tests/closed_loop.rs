@@ -74,7 +74,7 @@ fn unreachable_hard_target_falls_back_until_reachable() {
         closed.state_series("x").unwrap()[..8],
         [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]
     );
-    assert!(closed.state(12)[0] >= 9.0);
+    assert!(closed.state(12).unwrap()[0] >= 9.0);
 }
 
 #[test]
@@ -297,13 +297,16 @@ fn the_state_carried_is_the_plants() {
         .unwrap();
     assert_eq!(closed.status(), RunStatus::Completed);
     for (j, w) in inputs.iter().enumerate() {
-        let (x, u) = (closed.state(j), closed.control(j)[0]);
+        let (x, u) = (closed.state(j).unwrap(), closed.control(j).unwrap()[0]);
         let next = [x[0] + 0.5 * x[1], 0.8 * x[1] + u + 0.1 * w + 0.05];
-        assert_eq!(closed.state(j + 1), next, "step {j}");
+        assert_eq!(closed.state(j + 1), Some(&next[..]), "step {j}");
     }
     assert_eq!(closed.signal_names(), ["disturbance", "w"]);
     assert_eq!(closed.signal("w").unwrap(), inputs);
-    assert_eq!(closed.signals(2), [0.05, 0.1]);
+    assert_eq!(closed.signals(2), Some(&[0.05, 0.1][..]));
+    assert_eq!(closed.signals(closed.steps()), None);
+    assert_eq!(closed.control(closed.steps()), None);
+    assert!(closed.state(closed.steps()).is_some());
     assert_eq!(closed.signal("nope"), None);
 
     let mut plant = Disturbed {
@@ -481,7 +484,7 @@ fn results_are_deterministic_and_reusable() {
     assert_eq!(out.state_names(), ["p", "v"]);
     assert_eq!(out.control_names(), ["u"]);
     assert_eq!(out.signal_names(), ["error"]);
-    assert_eq!(out.state(99), &[] as &[f64]);
+    assert_eq!(out.state(99), None);
 }
 
 /// With `PlanFollowing::Reoptimised` a planned step re-enters stage `k` of its solve at the
@@ -527,9 +530,9 @@ fn reoptimised_plan_steps_use_the_actual_state() {
         let mut u = [0.0];
         let mut solution = fresh.solve(&Tracker, &rest, &NoTerminalCost).unwrap();
         solution
-            .first_control(reoptimised.state(j), &mut u)
+            .first_control(reoptimised.state(j).unwrap(), &mut u)
             .unwrap();
-        assert_eq!(reoptimised.control(j), u, "step {j}");
+        assert_eq!(reoptimised.control(j), Some(&u[..]), "step {j}");
         differs |= stored.control(j) != reoptimised.control(j);
     }
     assert!(

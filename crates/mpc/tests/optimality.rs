@@ -25,10 +25,10 @@ fn assert_same_trajectory(closed: &ClosedLoop, dp: &Trajectory) {
     assert_eq!(closed.status(), RunStatus::Completed);
     assert_eq!(closed.steps(), dp.stages());
     for j in 0..=dp.stages() {
-        assert_eq!(Some(closed.state(j)), dp.state(j), "state {j}");
+        assert_eq!(closed.state(j), dp.state(j), "state {j}");
     }
     for j in 0..dp.stages() {
-        assert_eq!(Some(closed.control(j)), dp.control(j), "control {j}");
+        assert_eq!(closed.control(j), dp.control(j), "control {j}");
     }
     assert_eq!(closed.stage_costs(), dp.stage_costs());
     assert_eq!(closed.terminal_cost(), dp.terminal_cost());
