@@ -46,6 +46,16 @@ pub(crate) enum Mode {
     NoRun,
 }
 
+/// What else `bench-horizon` does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub(crate) struct Options {
+    /// Every `m_p` in 1..=30 for the predictor benchmark (`--full`), not the subset.
+    pub(crate) full: bool,
+    /// Run only the predictor benchmark (`--predictors-only`); the criterion horizon section is
+    /// regenerated from its existing output.
+    pub(crate) predictors_only: bool,
+}
+
 /// One criterion estimate of the time per iteration.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Estimate {
@@ -223,14 +233,14 @@ fn machine() -> Machine {
 }
 
 /// The 1, 5 and 15 minute load averages from `/proc/loadavg`.
-fn load_average() -> Option<[f64; 3]> {
+pub(crate) fn load_average() -> Option<[f64; 3]> {
     let text = std::fs::read_to_string("/proc/loadavg").ok()?;
     let mut it = text.split_whitespace().map(|s| s.parse::<f64>().ok());
     Some([it.next()??, it.next()??, it.next()??])
 }
 
 /// The commit the benchmark was built from, and whether the sources it reads differed from it.
-fn git_state(root: &Path) -> String {
+pub(crate) fn git_state(root: &Path) -> String {
     let git = |args: &[&str]| {
         Command::new("git")
             .args(args)
@@ -250,14 +260,14 @@ fn git_state(root: &Path) -> String {
     }
 }
 
-fn seconds_since_epoch() -> u64 {
+pub(crate) fn seconds_since_epoch() -> u64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_secs())
 }
 
 /// Civil date (UTC) of a Unix time, `YYYY-MM-DD HH:MM UTC` (Howard Hinnant's algorithm).
-fn utc(secs: u64) -> String {
+pub(crate) fn utc(secs: u64) -> String {
     let days = (secs / 86_400) as i64;
     let rem = secs % 86_400;
     let z = days + 719_468;
@@ -276,14 +286,14 @@ fn utc(secs: u64) -> String {
     )
 }
 
-pub(crate) fn run(root: &Path, mode: Mode) -> anyhow::Result<()> {
+pub(crate) fn run(root: &Path, mode: Mode, options: Options) -> anyhow::Result<()> {
     let home = criterion_home(
         root,
         std::env::var_os("CRITERION_HOME").map(PathBuf::from),
         std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from),
     );
     let group_dir = home.join(GROUP);
-    if mode == Mode::Run {
+    if mode == Mode::Run && !options.predictors_only {
         let before = load_average();
         let started = seconds_since_epoch();
         let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
@@ -322,7 +332,17 @@ pub(crate) fn run(root: &Path, mode: Mode) -> anyhow::Result<()> {
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok());
 
+    let predictors = crate::predictors::run(
+        root,
+        &crate::predictors::home_of(&home),
+        mode == Mode::NoRun,
+        options.full,
+    )?;
     let mut report = report(&wall, on_cpu.as_ref(), &cycle, &machine(), note.as_ref());
+    if let Some((rows, note)) = &predictors {
+        report.push('\n');
+        report.push_str(&crate::predictors::section(rows, note));
+    }
     // The sections written by other studies (from `## Sensitivity study` on) are kept.
     if let Ok(old) = std::fs::read_to_string(root.join(REPORT))
         && let Some(at) = old.find(KEPT_FROM)

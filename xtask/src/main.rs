@@ -8,6 +8,7 @@ mod fuzz;
 mod horizon;
 mod long_cycle;
 mod maps;
+mod predictors;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -23,11 +24,14 @@ const TASKS: &[(&str, &str, &str)] = &[
     ),
     (
         "bench-horizon",
-        "[--no-run]",
+        "[--no-run] [--full] [--predictors-only]",
         "run `cargo bench -p lifedrive-ems --bench horizon` (closed-loop MPC over WLTC class 3b \
-         for m_p = 1..30), fit runtime = a + b m_p and write docs/benchmarks.md and \
-         docs/figures/horizon-runtime.svg; with --no-run, only re-read criterion's existing \
-         output ($CRITERION_HOME, else $CARGO_TARGET_DIR/criterion, else target/criterion)",
+         for m_p = 1..30), fit runtime = a + b m_p, then `--bench predictors` (runtime per step \
+         of every predictor against m_p on WLTC and the test trips; a subset of m_p, every one \
+         with --full), and write docs/benchmarks.md, docs/figures/horizon-runtime.svg, \
+         horizon-predictors.svg and .csv; with --no-run, only re-read the existing output \
+         ($CRITERION_HOME, else $CARGO_TARGET_DIR/criterion, else target/criterion, and \
+         bench-predictors/ beside it); --predictors-only runs only the second benchmark",
     ),
     (
         "long-cycle",
@@ -78,6 +82,20 @@ fn fuzz_args(args: &[String]) -> anyhow::Result<(u64, bool)> {
     Ok((seconds, if_available))
 }
 
+/// The options of `bench-horizon`.
+fn bench_horizon_args(args: &[String]) -> anyhow::Result<(horizon::Mode, horizon::Options)> {
+    let (mut mode, mut options) = (horizon::Mode::Run, horizon::Options::default());
+    for arg in args {
+        match arg.as_str() {
+            "--no-run" => mode = horizon::Mode::NoRun,
+            "--full" => options.full = true,
+            "--predictors-only" => options.predictors_only = true,
+            other => anyhow::bail!("`bench-horizon` does not take `{other}`\n\n{}", usage()),
+        }
+    }
+    Ok((mode, options))
+}
+
 /// The options of `long-cycle`: samples and the base cycle.
 fn long_cycle_args(args: &[String]) -> anyhow::Result<(usize, String)> {
     let (mut samples, mut base) = (None, "cycles/wltc_class3b.csv".to_owned());
@@ -113,14 +131,8 @@ fn main() -> ExitCode {
                 usage()
             )),
         },
-        Some("bench-horizon") => match &args[1..] {
-            [] => horizon::run(&workspace_root(), horizon::Mode::Run),
-            [flag] if flag == "--no-run" => horizon::run(&workspace_root(), horizon::Mode::NoRun),
-            other => Err(anyhow::anyhow!(
-                "`bench-horizon` takes only `--no-run`, got {other:?}\n\n{}",
-                usage()
-            )),
-        },
+        Some("bench-horizon") => bench_horizon_args(&args[1..])
+            .and_then(|(mode, options)| horizon::run(&workspace_root(), mode, options)),
         Some("long-cycle") => long_cycle_args(&args[1..]).and_then(|(samples, base)| {
             long_cycle::run(&workspace_root(), samples, Path::new(&base))
         }),

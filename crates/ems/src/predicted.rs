@@ -7,7 +7,7 @@ use lifedrive_powertrain::{Vehicle, WheelRequest};
 use crate::EmsError;
 use crate::ems::Ems;
 use crate::settings::{Prediction, SpeedPrediction};
-use crate::tables::{Stage, StageBuilder, StageTables};
+use crate::tables::{HeldSpeed, Stage, StageBuilder, StageTables};
 
 /// Predicts the horizon's stages, tables included.
 ///
@@ -26,6 +26,8 @@ pub(crate) struct StagePredictor<'a> {
     /// Recent measured speeds and the forecast (reused).
     recent: Vec<f64>,
     values: Vec<f64>,
+    /// What the predicted stages at the held speed share ([`StageBuilder::fill_held`]).
+    held: HeldSpeed,
 }
 
 /// The predictor's kind (the decay table and speed mode are fields, so nothing is cloned per
@@ -86,6 +88,7 @@ impl<'a> StagePredictor<'a> {
             forecaster,
             recent: Vec::new(),
             values: Vec::new(),
+            held: HeldSpeed::default(),
         })
     }
 
@@ -138,8 +141,11 @@ impl<'a> StagePredictor<'a> {
                 power_w: torque_nm * w,
                 force_n: torque_nm / r,
             };
+            // With the speed held every stage of the horizon shares it: fill incrementally.
+            let held = (speed == SpeedPrediction::Hold).then_some(&mut self.held);
             fill_predicted(
                 &mut self.builder,
+                held,
                 Ok(request),
                 (speed_m_s, current.grade),
                 previous,
@@ -153,10 +159,12 @@ impl<'a> StagePredictor<'a> {
 }
 
 /// Fills a predicted stage for `request` at `(speed, grade)`, reusing the previous stage's
-/// table for an equal request. A request that cannot be made (a non-finite forecast) or a stage
-/// that is not feasible keeps all entries infeasible, and the horizon falls back.
+/// table for an equal request (and, given `held`, what the stages at one speed share). A
+/// request that cannot be made (a non-finite forecast) or a stage that is not feasible keeps all
+/// entries infeasible, and the horizon falls back.
 fn fill_predicted(
     builder: &mut StageBuilder<'_>,
+    held: Option<&mut HeldSpeed>,
     request: Result<WheelRequest, lifedrive_powertrain::Error>,
     (speed_m_s, grade): (f64, f64),
     previous: &Stage,
@@ -168,7 +176,11 @@ fn fill_predicted(
         Ok(request) => {
             stage.speed_m_s = speed_m_s;
             stage.grade = grade;
-            if builder.fill(&request, dt, stage).is_err() {
+            let filled = match held {
+                Some(held) => builder.fill_held(held, &request, dt, stage),
+                None => builder.fill(&request, dt, stage),
+            };
+            if filled.is_err() {
                 infeasible(stage);
             }
         }
@@ -225,7 +237,7 @@ impl StagePredictor<'_> {
                 a = a.max(0.0);
             }
             let request = vehicle.wheel_request(v, a, current.grade);
-            fill_predicted(builder, request, (v, current.grade), previous, stage);
+            fill_predicted(builder, None, request, (v, current.grade), previous, stage);
             stage.step = current.step + ahead;
             stage.time_s = current.time_s + ahead as f64 * dt;
             previous = stage;

@@ -27,6 +27,9 @@ use lifedrive_powertrain::{
 use crate::settings::{BetaScaling, EmsSettings, FlankAccounting, StaticLimits};
 use crate::{Ems, EmsError, Shortfall};
 
+mod held;
+pub(crate) use held::HeldSpeed;
+
 /// One (stage, control) of the tables: what the optimisers need, nothing more.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Entry {
@@ -446,6 +449,17 @@ fn non_finite_damage(
     })
 }
 
+/// One gear part's share of a control's fatigue: its torque and speed, damage increments and
+/// static-limit bits ([`Stage::limit_bound`]'s).
+#[derive(Debug, Clone, Copy, Default)]
+struct Side {
+    torque_nm: f64,
+    speed_rad_s: f64,
+    pitting: f64,
+    bending: f64,
+    over: u8,
+}
+
 /// Fills stages: one per-speed slice of the powertrain, reused from stage to stage.
 pub(crate) struct StageBuilder<'a> {
     model: &'a Speed4e,
@@ -516,6 +530,15 @@ impl<'a> StageBuilder<'a> {
         self.layout
     }
 
+    /// EM2's rotor kinetic energy in each ST2 position at wheel speed `w`, into `out`.
+    fn kinetic(&self, w: f64, out: &mut Stage) {
+        for (k, ratio) in self.ratios.iter().enumerate() {
+            let w2 = ratio * w;
+            out.em2_kinetic_j[k + 1] = 0.5 * self.em2_inertia_kg_m2 * w2 * w2;
+        }
+        out.em2_kinetic_j[0] = 0.0;
+    }
+
     /// Fills `out` for a request; returns what is missing if no control is feasible.
     /// `out.step` and `out.time_s` name the stage in errors.
     ///
@@ -539,11 +562,7 @@ impl<'a> StageBuilder<'a> {
         if self.slice.wheel_speed_rad_s().to_bits() != w.to_bits() {
             self.slice.set_wheel_speed(w)?;
         }
-        for (k, ratio) in self.ratios.iter().enumerate() {
-            let w2 = ratio * w;
-            out.em2_kinetic_j[k + 1] = 0.5 * self.em2_inertia_kg_m2 * w2 * w2;
-        }
-        out.em2_kinetic_j[0] = 0.0;
+        self.kinetic(w, out);
         let (t_min, t_max) = match self.slice.em1_torque_limits_nm() {
             Ok(l) => l,
             Err(Infeasible::Em1OverSpeed {
@@ -654,16 +673,9 @@ impl<'a> StageBuilder<'a> {
     /// [`EmsError::NonFinite`] naming the part, quantity and input of the first NaN or
     /// infinity.
     pub(crate) fn assess(&mut self, out: &mut Stage) -> Result<Option<Shortfall>, EmsError> {
-        let n = self.layout.grid_len();
         let dt_s = out.dt_s;
-        let (sun, pinion) = (self.sun, self.pinion);
-        let (sun_root, pinion_root) = (self.sun_root, self.pinion_root);
-        let flanks = self.flanks;
         let scale = self.beta_scaling.factor(dt_s);
-        let check = self.limits != StaticLimits::Ignore;
         let w1 = out.machine_speeds_rad_s[0];
-        let bending =
-            |s: Option<&StepDamage>, t: f64, w: f64| s.map_or(0.0, |s| s.increment(t, w, dt_s));
         let mut bad: Option<NonFinite> = None;
         for (c, e) in out.entries.iter_mut().enumerate() {
             if !e.is_feasible() {
@@ -674,34 +686,116 @@ impl<'a> StageBuilder<'a> {
                 0 => 0.0,
                 g => out.machine_speeds_rad_s[g],
             };
-            let (t1, t2) = (e.em1_torque_nm, e.em2_torque_nm);
-            let sd = sun.increment(t1, w1, dt_s);
-            let pd = pinion.increment(t2, w2, dt_s);
-            let (sb, pb) = (bending(sun_root, t1, w1), bending(pinion_root, t2, w2));
-            if bad.is_none() && !(sd + pd + sb + pb).is_finite() {
-                bad = non_finite_damage(
-                    [sun, pinion],
-                    [sun_root, pinion_root],
-                    [(t1, w1), (t2, w2)],
-                    [sd, pd],
-                    [sb, pb],
-                );
+            let sun = self.sun_side(e.em1_torque_nm, w1, dt_s);
+            let pinion = self.pinion_side(e.em2_torque_nm, w2, dt_s);
+            if let Some(b) = self.assess_entry(e, sun, pinion, scale)
+                && bad.is_none()
+            {
+                bad = Some(b);
             }
-            e.sun_damage = sd;
-            e.pinion_damage = pd;
-            e.sun_bending = sb;
-            e.pinion_bending = pb;
-            e.fatigue_sq = scale * flanks.step_term(sd, t1, pd, t2);
-            e.over_limits = if check {
-                over_bits(sun, sun_root, t1, pinion, pinion_root, t2)
-            } else {
-                0
-            };
-            e.pareto = false;
         }
         if let Some(b) = bad {
             return Err(self.non_finite(out, b));
         }
+        Ok(self.finish(out))
+    }
+
+    /// The fatigue of a sun torque `t1` at EM1 speed `w1` over `dt_s`: pitting and bending
+    /// increments and the static-limit bits (half of [`StageBuilder::assess`]'s per-control work;
+    /// it depends on EM1's torque and speed only).
+    #[inline]
+    fn sun_side(&self, t1: f64, w1: f64, dt_s: f64) -> Side {
+        self.side(
+            self.sun,
+            self.sun_root,
+            t1,
+            w1,
+            dt_s,
+            [Stage::SUN_FLANK, Stage::SUN_ROOT],
+        )
+    }
+
+    /// The same for the pinion at EM2's torque `t2` and speed `w2`.
+    #[inline]
+    fn pinion_side(&self, t2: f64, w2: f64, dt_s: f64) -> Side {
+        self.side(
+            self.pinion,
+            self.pinion_root,
+            t2,
+            w2,
+            dt_s,
+            [Stage::PINION_FLANK, Stage::PINION_ROOT],
+        )
+    }
+
+    #[inline(always)]
+    fn side(
+        &self,
+        flank: &StepDamage,
+        root: Option<&StepDamage>,
+        t: f64,
+        w: f64,
+        dt_s: f64,
+        bits: [u8; 2],
+    ) -> Side {
+        let over = if self.limits == StaticLimits::Ignore {
+            0
+        } else {
+            u8::from(flank.is_overload(t)) * bits[0]
+                | u8::from(root.is_some_and(|r| r.is_overload(t))) * bits[1]
+        };
+        Side {
+            torque_nm: t,
+            speed_rad_s: w,
+            pitting: flank.increment(t, w, dt_s),
+            bending: root.map_or(0.0, |s| s.increment(t, w, dt_s)),
+            over,
+        }
+    }
+
+    /// Writes a feasible entry's fatigue from its two sides; the first non-finite value, if
+    /// any.
+    #[inline]
+    fn assess_entry(
+        &self,
+        e: &mut Entry,
+        sun: Side,
+        pinion: Side,
+        scale: f64,
+    ) -> Option<NonFinite> {
+        let (sd, pd, sb, pb) = (sun.pitting, pinion.pitting, sun.bending, pinion.bending);
+        let bad = if (sd + pd + sb + pb).is_finite() {
+            None
+        } else {
+            non_finite_damage(
+                [self.sun, self.pinion],
+                [self.sun_root, self.pinion_root],
+                [
+                    (sun.torque_nm, sun.speed_rad_s),
+                    (pinion.torque_nm, pinion.speed_rad_s),
+                ],
+                [sd, pd],
+                [sb, pb],
+            )
+        };
+        e.sun_damage = sd;
+        e.pinion_damage = pd;
+        e.sun_bending = sb;
+        e.pinion_bending = pb;
+        e.fatigue_sq = scale
+            * self
+                .flanks
+                .step_term(sd, sun.torque_nm, pd, pinion.torque_nm);
+        e.over_limits = sun.over | pinion.over;
+        e.pareto = false;
+        bad
+    }
+
+    /// The end of [`StageBuilder::assess`] on assessed entries: the static limits and the Pareto
+    /// marks; the shortfall of a stage left with no admissible control.
+    fn finish(&mut self, out: &mut Stage) -> Option<Shortfall> {
+        let n = self.layout.grid_len();
+        let check = self.limits != StaticLimits::Ignore;
         out.limit_bound = 0;
         out.overload = 0.0;
         if check && out.entries.iter().any(|e| e.over_limits != 0) {
@@ -715,11 +809,11 @@ impl<'a> StageBuilder<'a> {
                 e.pareto = false;
             }
             if let Some(shortfall) = self.apply_limits(out) {
-                return Ok(Some(shortfall));
+                return Some(shortfall);
             }
         }
         mark_pareto(&mut out.entries, n, &mut self.scratch);
-        Ok(None)
+        None
     }
 
     /// The error of a non-finite value `b` met in stage `out`.
@@ -845,33 +939,6 @@ pub(crate) fn overload(
         }
     }
     worst
-}
-
-/// The [`Stage::limit_bound`] bits of the static limits that torques `t1` (sun) and `t2`
-/// (pinion) pass.
-#[inline]
-fn over_bits(
-    sun: &StepDamage,
-    sun_root: Option<&StepDamage>,
-    t1: f64,
-    pinion: &StepDamage,
-    pinion_root: Option<&StepDamage>,
-    t2: f64,
-) -> u8 {
-    let mut bits = 0;
-    if sun.is_overload(t1) {
-        bits |= Stage::SUN_FLANK;
-    }
-    if sun_root.is_some_and(|r| r.is_overload(t1)) {
-        bits |= Stage::SUN_ROOT;
-    }
-    if pinion.is_overload(t2) {
-        bits |= Stage::PINION_FLANK;
-    }
-    if pinion_root.is_some_and(|r| r.is_overload(t2)) {
-        bits |= Stage::PINION_ROOT;
-    }
-    bits
 }
 
 /// Marks the Pareto front of each ST2 position in (energy, squared damage difference).

@@ -119,8 +119,12 @@ fn by_hand(
 
 fn from_run(c: &ClosedLoop) -> Record {
     Record {
-        states: (0..=c.steps()).flat_map(|j| c.state(j).unwrap_or_default().to_vec()).collect(),
-        controls: (0..c.steps()).flat_map(|j| c.control(j).unwrap_or_default().to_vec()).collect(),
+        states: (0..=c.steps())
+            .flat_map(|j| c.state(j).unwrap_or_default().to_vec())
+            .collect(),
+        controls: (0..c.steps())
+            .flat_map(|j| c.control(j).unwrap_or_default().to_vec())
+            .collect(),
         costs: c.stage_costs().to_vec(),
         statuses: c.step_statuses().to_vec(),
         horizons: c.horizons().to_vec(),

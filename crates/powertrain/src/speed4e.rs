@@ -92,6 +92,33 @@ impl MachinePoint {
     }
 }
 
+/// The EM1 half of an operating point at one speed ([`Speed4eAtSpeed::em1_side`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Em1Side {
+    /// EM1 with inverter 1.
+    pub point: MachinePoint,
+    /// ST1's loss torque at EM1, N m.
+    pub st1_loss_nm: f64,
+    /// ST1's torque at the wheel, N m.
+    pub st1_output_torque_nm: f64,
+}
+
+impl Em1Side {
+    /// The torque ST2 must deliver at the wheel in gear for a wheel torque: the request less
+    /// ST1's output. Two wheel torques with the same value here give the same in-gear
+    /// operating point, bit for bit (a tiny request vanishes in the subtraction).
+    #[must_use]
+    #[inline]
+    pub fn st2_needed_nm(&self, wheel_torque_nm: f64) -> f64 {
+        Self::needed(wheel_torque_nm, self.st1_output_torque_nm)
+    }
+
+    #[inline(always)]
+    fn needed(wheel_torque_nm: f64, st1_output_torque_nm: f64) -> f64 {
+        wheel_torque_nm - st1_output_torque_nm
+    }
+}
+
 /// A feasible operating point with every power and loss (all in W, losses `>= 0`).
 ///
 /// Energy balance: `battery.terminal_power_w == wheel_power_w() + total_loss_w()
@@ -734,7 +761,8 @@ impl<'a> Speed4eAtSpeed<'a> {
     ///
     /// Checks, in order: EM1 over-speed, EM1 torque limits, EM2 over-speed
     /// (in gear), EM2 motoring limit (or, in neutral, whether EM1 alone
-    /// suffices), battery limits. Allocation-free.
+    /// suffices), battery limits. Allocation-free. The same as
+    /// [`Speed4eAtSpeed::em1_side`] then [`Speed4eAtSpeed::complete`].
     ///
     /// # Errors
     /// The violated limit as an [`Infeasible`].
@@ -745,6 +773,19 @@ impl<'a> Speed4eAtSpeed<'a> {
         em1_torque_nm: f64,
         gear: St2Gear,
     ) -> Result<OperatingPoint, Infeasible> {
+        let em1 = self.em1_side(em1_torque_nm)?;
+        self.complete(wheel_torque_nm, &em1, gear)
+    }
+
+    /// The part of an operating point that depends on the EM1 torque alone (at
+    /// this speed): EM1's limits, its machine point and ST1's output. A caller
+    /// that evaluates one EM1 torque for several wheel torques (the predicted
+    /// stages of a receding horizon at one speed) computes it once.
+    ///
+    /// # Errors
+    /// EM1's over-speed or torque limit as an [`Infeasible`].
+    #[inline]
+    pub fn em1_side(&self, em1_torque_nm: f64) -> Result<Em1Side, Infeasible> {
         let em1 = &self.em1;
         if let Some(over) = em1.over_speed {
             return Err(over);
@@ -762,7 +803,6 @@ impl<'a> Speed4eAtSpeed<'a> {
                 min_nm: em1.min_torque_nm,
             });
         }
-        let w = self.wheel_speed_rad_s;
         let at_machine = em1.machine_axis.locate(em1_torque_nm);
         let at_gear = if em1.gear_shares_machine_axis {
             at_machine
@@ -770,9 +810,32 @@ impl<'a> Speed4eAtSpeed<'a> {
             em1.gear_axis.locate(em1_torque_nm)
         };
         let st1_loss_nm = lerp_at(&em1.gear_loss_nm, at_gear);
-        let st1_output_torque_nm = em1.ratio * (em1_torque_nm - st1_loss_nm);
-        let em1_point = em1.machine_point(em1_torque_nm, at_machine);
+        Ok(Em1Side {
+            st1_output_torque_nm: em1.ratio * (em1_torque_nm - st1_loss_nm),
+            st1_loss_nm,
+            point: em1.machine_point(em1_torque_nm, at_machine),
+        })
+    }
 
+    /// The operating point of `em1` (from [`Speed4eAtSpeed::em1_side`] at this
+    /// speed) for a wheel torque and an ST2 position: EM2 closes eq. (3) in
+    /// gear, EM1 alone in neutral. In gear the result depends on the wheel
+    /// torque only through [`Em1Side::st2_needed_nm`].
+    ///
+    /// # Errors
+    /// The violated limit as an [`Infeasible`] (the checks of
+    /// [`Speed4eAtSpeed::operating_point`] after EM1's).
+    #[inline]
+    pub fn complete(
+        &self,
+        wheel_torque_nm: f64,
+        em1: &Em1Side,
+        gear: St2Gear,
+    ) -> Result<OperatingPoint, Infeasible> {
+        let w = self.wheel_speed_rad_s;
+        let (st1_loss_nm, st1_output_torque_nm, em1_point) =
+            (em1.st1_loss_nm, em1.st1_output_torque_nm, em1.point);
+        let em1 = &self.em1;
         let mut st2_output_torque_nm = 0.0;
         let mut st2_loss_w = 0.0;
         let mut em2_point = MachinePoint::default();
@@ -797,7 +860,7 @@ impl<'a> Speed4eAtSpeed<'a> {
                 if let Some(over) = path.over_speed {
                     return Err(over);
                 }
-                let needed_nm = wheel_torque_nm - st1_output_torque_nm;
+                let needed_nm = Em1Side::needed(wheel_torque_nm, st1_output_torque_nm);
                 let (torque_nm, at_gear) = path.invert(needed_nm / path.ratio);
                 if torque_nm.is_nan() || torque_nm > path.max_torque_nm {
                     return Err(Infeasible::Em2TorqueAboveMax {

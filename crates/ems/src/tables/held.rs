@@ -1,0 +1,314 @@
+//! The predicted stages of a horizon at one held speed, filled incrementally.
+//!
+//! With the speed held (the exp-decay predictor of eqs. 18-19, a held request), a horizon's
+//! predicted stages differ only in the requested wheel torque. Everything of a control that
+//! depends on the speed and EM1's torque alone (EM1's machine point, ST1's output, the sun's
+//! damage) is computed once per speed; an in-gear control's EM2 side depends on the request only
+//! through the torque ST2 must deliver ([`Em1Side::st2_needed_nm`]), so it is reused when that
+//! value is the same, bit for bit, as at the previous predicted stage (a decayed request of
+//! 1e-15 N m vanishes next to ST1's output). Every value is computed by the same functions as
+//! [`StageBuilder::fill`], so the tables are the same bits (`tests::held_equals_fill`).
+
+use lifedrive_powertrain::{Em1Side, Infeasible, St2Gear, WheelRequest};
+
+use super::{Entry, Side, Stage, StageBuilder};
+use crate::{EmsError, Shortfall};
+
+/// What one in-gear control gave for the last value of ST2's needed torque.
+#[derive(Debug, Clone, Copy)]
+enum Em2Outcome {
+    /// Not evaluated at this speed yet.
+    Unknown,
+    /// Feasible: EM2's torque, the battery energy and the pinion's side.
+    Feasible {
+        em2_torque_nm: f64,
+        energy_j: f64,
+        pinion: Side,
+    },
+    /// The battery cannot deliver this power.
+    Battery { power_w: f64 },
+    /// Another limit.
+    Infeasible,
+}
+
+/// The per-speed state of [`StageBuilder::fill_held`] (buffers reused, no allocation after the
+/// first speed).
+#[derive(Debug, Default)]
+pub(crate) struct HeldSpeed {
+    /// The wheel speed and step duration it holds (bits), if any.
+    key: Option<(u64, u64)>,
+    /// EM1's limits at that speed.
+    limits: (f64, f64),
+    /// The EM1 grid of the speed: torque, EM1 side (or `None` if infeasible) and sun side.
+    grid: Vec<(f64, Option<Em1Side>, Side)>,
+    /// Per in-gear control (`c - 1`): the needed ST2 torque's bits and what it gave.
+    memo: Vec<(u64, Em2Outcome)>,
+}
+
+impl HeldSpeed {
+    /// Forgets the speed (the next fill resolves it again).
+    pub(crate) fn clear(&mut self) {
+        self.key = None;
+    }
+}
+
+impl StageBuilder<'_> {
+    /// [`StageBuilder::fill`] for a predicted stage at the speed of the previous call (or a new
+    /// one), reusing what depends on the speed alone and the EM2 side of every control whose
+    /// needed ST2 torque did not change. The same entries, machine speeds, limits and shortfall
+    /// as `fill`, bit for bit; a non-finite value or an unusual speed (EM1 over its speed or
+    /// limits) is handed to `fill`, whose error names it.
+    ///
+    /// # Errors
+    /// As [`StageBuilder::fill`].
+    pub(crate) fn fill_held(
+        &mut self,
+        held: &mut HeldSpeed,
+        request: &WheelRequest,
+        dt_s: f64,
+        out: &mut Stage,
+    ) -> Result<Option<Shortfall>, EmsError> {
+        let w = request.speed_rad_s;
+        let key = (w.to_bits(), dt_s.to_bits());
+        // The slice may have been moved by a `fill` since (the builder is shared).
+        let resolved = held.key == Some(key) && self.slice.wheel_speed_rad_s().to_bits() == key.0;
+        if !resolved && !self.hold(held, w, dt_s)? {
+            return self.fill(request, dt_s, out);
+        }
+        let n = self.layout.grid_len();
+        out.request = *request;
+        out.dt_s = dt_s;
+        out.entries.clear();
+        out.entries.resize(self.layout.count(), Entry::INFEASIBLE);
+        self.kinetic(w, out);
+        let (t_min, _) = held.limits;
+        let torque = request.torque_nm;
+        let slice = &self.slice;
+        let mut feasible = 0usize;
+        let mut battery_min_w = f64::INFINITY;
+        let mut speeds = [0.0; 3];
+        let mut points = 1u64;
+        let scale = self.beta_scaling.factor(dt_s);
+        let mut non_finite = false;
+        // Neutral: EM1's torque depends on the request, so it is evaluated as in `fill`.
+        let closing = slice.em1_torque_for_wheel_torque(torque + slice.neutral_drag_torque_nm());
+        match slice.operating_point(torque, closing.max(t_min), St2Gear::Neutral) {
+            Ok(p) => {
+                speeds[0] = p.em1.speed_rad_s;
+                let energy_j = p.battery_power_w() * dt_s;
+                non_finite |= !energy_j.is_finite();
+                let e = &mut out.entries[0];
+                *e = Entry {
+                    em1_torque_nm: p.em1.torque_nm,
+                    energy_j,
+                    ..Entry::INFEASIBLE
+                };
+                let sun = self.sun_side(p.em1.torque_nm, p.em1.speed_rad_s, dt_s);
+                let pinion = self.pinion_side(0.0, 0.0, dt_s);
+                non_finite |= self.assess_entry(e, sun, pinion, scale).is_some();
+                feasible += 1;
+            }
+            Err(Infeasible::BatteryDischargeAboveMax { power_w, .. }) => {
+                battery_min_w = battery_min_w.min(power_w);
+            }
+            Err(_) => {}
+        }
+        for (g, gear) in [St2Gear::First, St2Gear::Second].into_iter().enumerate() {
+            if slice.em2_torque_limits_nm(gear).is_err() {
+                continue;
+            }
+            let base = 1 + g * n;
+            for (j, &(t, em1, sun)) in held.grid.iter().enumerate() {
+                let c = base + j;
+                let Some(em1) = em1 else {
+                    continue;
+                };
+                let needed = em1.st2_needed_nm(torque).to_bits();
+                let Some((memo_bits, outcome)) = held.memo.get_mut(c - 1) else {
+                    continue;
+                };
+                if *memo_bits != needed || matches!(outcome, Em2Outcome::Unknown) {
+                    points += 1;
+                    *outcome = match slice.complete(torque, &em1, gear) {
+                        Ok(p) => Em2Outcome::Feasible {
+                            em2_torque_nm: p.em2.torque_nm,
+                            energy_j: p.battery_power_w() * dt_s,
+                            pinion: self.pinion_side(p.em2.torque_nm, p.em2.speed_rad_s, dt_s),
+                        },
+                        Err(Infeasible::BatteryDischargeAboveMax { power_w, .. }) => {
+                            Em2Outcome::Battery { power_w }
+                        }
+                        Err(_) => Em2Outcome::Infeasible,
+                    };
+                    *memo_bits = needed;
+                }
+                match *outcome {
+                    Em2Outcome::Feasible {
+                        em2_torque_nm,
+                        energy_j,
+                        pinion,
+                    } => {
+                        speeds[0] = em1.point.speed_rad_s;
+                        speeds[usize::from(gear.index())] = pinion.speed_rad_s;
+                        non_finite |= !energy_j.is_finite();
+                        let e = &mut out.entries[c];
+                        *e = Entry {
+                            em1_torque_nm: t,
+                            energy_j,
+                            em2_torque_nm,
+                            ..Entry::INFEASIBLE
+                        };
+                        non_finite |= self.assess_entry(e, sun, pinion, scale).is_some();
+                        feasible += 1;
+                    }
+                    Em2Outcome::Battery { power_w } => battery_min_w = battery_min_w.min(power_w),
+                    Em2Outcome::Infeasible | Em2Outcome::Unknown => {}
+                }
+            }
+        }
+        self.operating_points += points;
+        out.machine_speeds_rad_s = speeds;
+        if non_finite {
+            // The slow path names the first bad value exactly as the offline tables would.
+            held.clear();
+            return self.fill(request, dt_s, out);
+        }
+        if feasible > 0 {
+            return Ok(self.finish(out));
+        }
+        if battery_min_w < f64::INFINITY {
+            let available_w = self.model.battery().max_discharge_power_w;
+            return Ok(Some(Shortfall::Power {
+                required_w: battery_min_w,
+                available_w,
+                shortfall_w: battery_min_w - available_w,
+            }));
+        }
+        Ok(Some(self.torque_shortfall(request)?))
+    }
+
+    /// Resolves `held` at wheel speed `w` and step `dt_s`: EM1's grid with its EM1 and sun
+    /// sides. `false` when EM1 has no limits at this speed (over-speed), a stage `fill` handles.
+    fn hold(&mut self, held: &mut HeldSpeed, w: f64, dt_s: f64) -> Result<bool, EmsError> {
+        held.key = None;
+        if self.slice.wheel_speed_rad_s().to_bits() != w.to_bits() {
+            self.slice.set_wheel_speed(w)?;
+        }
+        let Ok((t_min, t_max)) = self.slice.em1_torque_limits_nm() else {
+            return Ok(false);
+        };
+        held.limits = (t_min, t_max);
+        held.grid.clear();
+        let n = self.layout.grid_len();
+        let torques = std::iter::once(t_min)
+            .chain(
+                self.multiples
+                    .iter()
+                    .copied()
+                    .filter(|&t| t > t_min && t < t_max),
+            )
+            .chain((t_max > t_min).then_some(t_max));
+        for t in torques.take(n) {
+            let em1 = self.slice.em1_side(t).ok();
+            let sun = em1.map_or_else(Side::default, |e| {
+                self.sun_side(e.point.torque_nm, e.point.speed_rad_s, dt_s)
+            });
+            held.grid.push((t, em1, sun));
+        }
+        held.memo.clear();
+        held.memo.resize(2 * n, (0, Em2Outcome::Unknown));
+        held.key = Some((w.to_bits(), dt_s.to_bits()));
+        Ok(true)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use lifedrive_mpc::DecayTable;
+    use lifedrive_powertrain::WheelRequest;
+
+    use super::*;
+    use crate::settings::{BetaScaling, FlankAccounting, StaticLimits};
+    use crate::{Ems, EmsSettings};
+
+    /// Every float of a stage as bits (`==` would equate 0.0 and -0.0 and fail on NaN).
+    fn bits(s: &Stage) -> Vec<u64> {
+        let mut v = vec![
+            s.dt_s.to_bits(),
+            s.overload.to_bits(),
+            u64::from(s.limit_bound),
+        ];
+        v.extend(
+            s.em2_kinetic_j
+                .iter()
+                .chain(&s.machine_speeds_rad_s)
+                .map(|x| x.to_bits()),
+        );
+        let r = s.request;
+        v.extend([r.speed_rad_s, r.torque_nm, r.power_w, r.force_n].map(f64::to_bits));
+        for e in &s.entries {
+            v.extend(
+                [
+                    e.em1_torque_nm,
+                    e.energy_j,
+                    e.sun_damage,
+                    e.pinion_damage,
+                    e.em2_torque_nm,
+                    e.sun_bending,
+                    e.pinion_bending,
+                    e.fatigue_sq,
+                ]
+                .map(f64::to_bits),
+            );
+            v.extend([u64::from(e.over_limits), u64::from(e.pareto)]);
+        }
+        v
+    }
+
+    /// The incremental fill gives the same stage as `fill`, bit for bit, over horizons of
+    /// decaying requests at held speeds (standstill, town, motorway, past EM1's top speed),
+    /// requests past the motors and tiny ones, under several conventions.
+    #[test]
+    fn held_equals_fill() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../maps/speed4e");
+        let mut settings = [EmsSettings::default(), EmsSettings::default()];
+        settings[1].conventions.flanks = FlankAccounting::WorseFlank;
+        settings[1].conventions.beta_scaling = BetaScaling::PerSecond;
+        settings[1].static_limits = StaticLimits::BestAdmissible;
+        let table = DecayTable::paper();
+        let mut compared = (0, 0);
+        for settings in settings {
+            let ems = Ems::from_dir(dir, settings).unwrap();
+            let vehicle = ems.powertrain().vehicle();
+            let (mut slow, mut fast) = (ems.builder().unwrap(), ems.builder().unwrap());
+            let mut held = HeldSpeed::default();
+            for speed_m_s in [0.0, 3.7, 13.9, 36.1, 80.0] {
+                for m0 in [
+                    -2500.0, -900.0, -40.0, 0.0, 1e-300, 55.0, 450.0, 1600.0, 9000.0,
+                ] {
+                    for dt in [1.0, 0.5] {
+                        for ahead in 0..6 {
+                            let torque_nm = table.predict(m0, ahead, dt);
+                            let w = speed_m_s / vehicle.wheel_radius_m;
+                            let request = WheelRequest {
+                                speed_rad_s: w,
+                                torque_nm,
+                                power_w: torque_nm * w,
+                                force_n: torque_nm / vehicle.wheel_radius_m,
+                            };
+                            let (mut a, mut b) = (Stage::default(), Stage::default());
+                            let ra = slow.fill(&request, dt, &mut a);
+                            let rb = fast.fill_held(&mut held, &request, dt, &mut b);
+                            assert_eq!(format!("{ra:?}"), format!("{rb:?}"), "{request:?}");
+                            assert_eq!(bits(&a), bits(&b), "{request:?} dt {dt}");
+                            compared.0 += 1;
+                            compared.1 += usize::from(a.feasible_count() > 0);
+                        }
+                    }
+                }
+            }
+        }
+        // The comparison covered feasible stages, not only refused ones.
+        assert!(compared.1 > compared.0 / 2, "{compared:?}");
+    }
+}
