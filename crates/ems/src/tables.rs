@@ -741,8 +741,14 @@ impl<'a> StageBuilder<'a> {
         let over = if self.limits == StaticLimits::Ignore {
             0
         } else {
-            u8::from(flank.is_overload(t)) * bits[0]
-                | u8::from(root.is_some_and(|r| r.is_overload(t))) * bits[1]
+            let mut over = 0;
+            if flank.is_overload(t) {
+                over |= bits[0];
+            }
+            if root.is_some_and(|r| r.is_overload(t)) {
+                over |= bits[1];
+            }
+            over
         };
         Side {
             torque_nm: t,
