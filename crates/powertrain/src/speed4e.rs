@@ -825,7 +825,9 @@ impl<'a> Speed4eAtSpeed<'a> {
     /// # Errors
     /// The violated limit as an [`Infeasible`] (the checks of
     /// [`Speed4eAtSpeed::operating_point`] after EM1's).
-    #[inline]
+    // Inlined so that a caller needing a few fields (the stage tables: EM2's torque and the
+    // battery power) does not build the whole point.
+    #[inline(always)]
     pub fn complete(
         &self,
         wheel_torque_nm: f64,
