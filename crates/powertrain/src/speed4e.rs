@@ -766,7 +766,8 @@ impl<'a> Speed4eAtSpeed<'a> {
     ///
     /// # Errors
     /// The violated limit as an [`Infeasible`].
-    #[inline]
+    // Inlined as both halves are: the stage tables' loop over a grid is where it runs.
+    #[inline(always)]
     pub fn operating_point(
         &self,
         wheel_torque_nm: f64,
@@ -784,7 +785,7 @@ impl<'a> Speed4eAtSpeed<'a> {
     ///
     /// # Errors
     /// EM1's over-speed or torque limit as an [`Infeasible`].
-    #[inline]
+    #[inline(always)]
     pub fn em1_side(&self, em1_torque_nm: f64) -> Result<Em1Side, Infeasible> {
         let em1 = &self.em1;
         if let Some(over) = em1.over_speed {
