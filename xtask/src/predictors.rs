@@ -202,8 +202,10 @@ pub(crate) fn section(rows: &[Row], load: &str) -> String {
          time of the benchmarking thread (`/proc/thread-self/schedstat`) per step of the set, the \
          least of 3 runs on WLTC and of 1 run on the trips; beside it the wall time of that run \
          and the per-solve statistics of its `SolveTimes` (the p99 and max are the largest among \
-         the set's cycles). The stage tables of the cycles are built outside the timing. Data: \
-         `{CSV}`. {load}\n"
+         the set's cycles). The stage tables of the cycles are built outside the timing. The on-CPU \
+         clock may advance in scheduler ticks (4 ms on the machine of these figures): a run of \
+         under about 10 ms, such as hold or perfect preview over WLTC, is then a multiple of a \
+         tick (2.2 us per WLTC step). Data: `{CSV}`. {load}\n"
     );
     for set in sets(rows) {
         let groups = by_predictor(rows, set);
