@@ -385,10 +385,13 @@ class Ems:
         allow_implausible: bool = False,
         em1_step_nm: float = 4.0,
         threads: Optional[int] = None,
+        on_unfollowable: str = "error",
     ) -> "Ems":
         """Loads a maps directory; the keywords are the CLI's ``--miner``, ``--static``,
         ``--flanks``, ``--beta-scaling``, ``--static-limits``, ``--allow-implausible``,
-        ``--threads`` (``None``: all cores; results do not depend on it)."""
+        ``--threads`` (``None``: all cores; results do not depend on it) and
+        ``--on-unfollowable`` (``"error"`` or ``"drive"``: drive a step the car cannot follow
+        with the most it delivers and count the shortfall in ``undelivered``)."""
     @property
     def settings(self) -> Dict[str, Any]:
         """``em1_step_nm``, ``conventions``, ``static_limits`` and ``threads`` of the study."""

@@ -5,10 +5,11 @@ use std::sync::Arc;
 
 use lifedrive_ems::{
     BetaScaling, Bounds, Command, Conventions, DecayTable, Ems, EmsResult, EmsSettings,
-    FlankAccounting, Knobs, MinerRule, MpcOptions, Prediction, PredictorSpec, SensitivityOptions,
-    Speed4eController, SpeedPrediction, StageTables, StaticConvention, StaticLimits, TrainedSpeed,
-    TripSet, Weights, closest_to_paper, convention_sets, fit_speed_predictor, knobs_of, paper_beta,
-    paper_betas, sensitivity, sensitivity_threads, trip_speeds, with_knobs,
+    FlankAccounting, Knobs, MinerRule, MpcOptions, OnUnfollowable, Prediction, PredictorSpec,
+    SensitivityOptions, Speed4eController, SpeedPrediction, StageTables, StaticConvention,
+    StaticLimits, TrainedSpeed, TripSet, Weights, closest_to_paper, convention_sets,
+    fit_speed_predictor, knobs_of, paper_beta, paper_betas, sensitivity, sensitivity_threads,
+    trip_speeds, with_knobs,
 };
 use lifedrive_mpc::{FallbackReason, StepStatus};
 use lifedrive_powertrain::{CycleStep, LoadOptions};
@@ -248,11 +249,14 @@ impl PyEms {
     /// `allow_implausible` (implausible file values become Python warnings, not errors),
     /// `em1_step_nm` (EM1's torque grid step) and `threads` (of every DP solve and of the
     /// sensitivity study; `None`: all cores, the CLI's `--threads`; results do not depend on
-    /// it).
+    /// it), `on_unfollowable` (`"error"`: a step the car cannot follow is an error naming it;
+    /// `"drive"`: it is driven with the most the powertrain delivers and the result counts
+    /// the shortfall, the CLI's `--on-unfollowable`).
     #[staticmethod]
     #[pyo3(signature = (dir, *, miner = "elementary", r#static = "proportional",
         flanks = "worse-flank-life", beta_scaling = "raw", static_limits = "enforce",
-        allow_implausible = false, em1_step_nm = 4.0, threads = None))]
+        allow_implausible = false, em1_step_nm = 4.0, threads = None,
+        on_unfollowable = "error"))]
     #[allow(clippy::too_many_arguments)]
     fn load(
         py: Python<'_>,
@@ -265,7 +269,18 @@ impl PyEms {
         allow_implausible: bool,
         em1_step_nm: f64,
         threads: Option<usize>,
+        on_unfollowable: &str,
     ) -> PyResult<Self> {
+        let on_unfollowable = match on_unfollowable {
+            "error" => OnUnfollowable::Error,
+            "drive" => OnUnfollowable::Drive,
+            other => {
+                return Err(errors::input(format!(
+                    "`on_unfollowable` is {other:?}: expected \"error\" or \"drive\" \
+                     (\"skip\" is the CLI's, for several trips)"
+                )));
+            }
+        };
         let settings = settings(
             threads,
             em1_step_nm,
@@ -290,7 +305,7 @@ impl PyEms {
             PyErr::warn(py, &category, &message, 1)?;
         }
         Ok(Self {
-            inner: Arc::new(inner),
+            inner: Arc::new(inner.with_on_unfollowable(on_unfollowable)),
         })
     }
 
@@ -654,6 +669,8 @@ impl PyEmsResult {
             "static_limits": r.static_limits,
             "overload_steps": r.overload_steps,
             "max_overload": r.max_overload,
+            "on_unfollowable": r.on_unfollowable,
+            "undelivered": r.undelivered,
             "parts": { "st1_sun": r.sun, "st2_pinion": r.pinion },
             "shifts": r.shift_count,
             "runtime_s": r.runtime_s,
@@ -915,6 +932,7 @@ impl PyCommand {
         d.set_item("horizon", self.horizon())?;
         d.set_item("solve_s", self.solve_s())?;
         d.set_item("evaluations", self.evaluations())?;
+        d.set_item("undelivered_nm", self.inner.undelivered_nm)?;
         Ok(d)
     }
 

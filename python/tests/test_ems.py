@@ -244,3 +244,20 @@ def test_knobs_change_the_design(study, short_cycle):
         s.dp(tables, b).to_dict()["fatigue_life_km"]["st1_sun"]
     with pytest.raises(ValueError):
         s.with_knobs(mass_kg=-1.0)
+
+
+def test_an_unfollowable_step_is_an_error_or_driven_and_counted(maps_dir):
+    # 6 m/s to 14 m/s in one second at step 4: more wheel torque than the motors give.
+    speeds = np.array([0.0, 0.0, 2.0, 4.0, 6.0, 14.0, 14.0, 14.0, 14.0])
+    launch = cycles.Cycle.from_arrays(speeds, name="launch")
+    strict = ems.Ems.load(maps_dir)
+    with pytest.raises(lifedrive.errors.LifedriveError, match="step 4"):
+        strict.stage_tables(launch)
+    driving = ems.Ems.load(maps_dir, on_unfollowable="drive")
+    r = driving.dp(driving.stage_tables(launch), ems.paper_beta(14))
+    d = r.to_dict()
+    assert d["on_unfollowable"] == "Drive"
+    assert d["undelivered"]["steps"] == 1
+    assert d["undelivered"]["max_torque_nm"] > 0.0 and d["undelivered"]["energy_j"] > 0.0
+    with pytest.raises(lifedrive.errors.InputError, match="on_unfollowable"):
+        ems.Ems.load(maps_dir, on_unfollowable="skip")
