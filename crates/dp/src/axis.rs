@@ -155,7 +155,14 @@ impl Axis {
     pub fn is_categorical(&self) -> bool {
         self.kind == AxisKind::Categorical
     }
+}
 
+/// Number of continuous (interpolated) axes among `axes`.
+pub(crate) fn continuous_count(axes: &[Axis]) -> usize {
+    axes.iter().filter(|a| !a.is_categorical()).count()
+}
+
+impl Axis {
     /// Writes the points of this axis rescaled to `[lo, hi]` into `out` (length [`Axis::len`]).
     ///
     /// The shape (relative spacing) is kept; at the axis' own bounds the points are copied exactly.

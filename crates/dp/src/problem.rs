@@ -379,7 +379,7 @@ impl BoundaryLine {
     }
 
     fn validate(&self, states: &[Axis]) -> Result<(), DpError> {
-        let continuous = states.iter().filter(|a| !a.is_categorical()).count();
+        let continuous = crate::axis::continuous_count(states);
         if states.len() != 1 || continuous != 1 {
             return Err(DpError::BoundaryLineStates {
                 states: states.len(),
@@ -576,7 +576,7 @@ impl Problem {
                 });
             }
         }
-        let continuous = states.iter().filter(|a| !a.is_categorical()).count();
+        let continuous = crate::axis::continuous_count(&states);
         if continuous > crate::grid::MAX_CONTINUOUS {
             return Err(DpError::TooLarge {
                 what: "continuous state axes",
@@ -690,6 +690,12 @@ impl Problem {
         }
     }
 
+    /// The level-set backward pass on at most two continuous state axes reads the next stage's
+    /// values and levels interleaved ([`crate::Solver`] keeps one such table of the nodes).
+    pub(crate) fn interleaves_levels(&self) -> bool {
+        self.constraint.is_level_set() && crate::axis::continuous_count(&self.states) <= 2
+    }
+
     /// What a solver with capacity `max_horizon` stages will allocate (stage data excluded).
     pub fn memory_estimate(&self, max_horizon: usize) -> MemoryEstimate {
         let nodes = self.state_nodes() as u64;
@@ -715,13 +721,7 @@ impl Problem {
         let per_stage_grid = grid_points * f + nx * (2 * f + 48);
         let grids = stages.saturating_add(1).saturating_mul(per_stage_grid);
         let control_table = controls * (nu * f + 4 + 1);
-        let continuous = self.states.iter().filter(|a| !a.is_categorical()).count();
-        // The level-set pass on small grids interleaves the next stage's values and levels.
-        let pairs = if self.constraint.is_level_set() && continuous <= 2 {
-            2 * f
-        } else {
-            0
-        };
+        let pairs = if self.interleaves_levels() { 2 * f } else { 0 };
         let stage_scratch = nodes * (4 + f + 1 + pairs);
         let chunks = nodes.div_ceil(self.settings.chunk_nodes.max(1) as u64);
         let chunk_scratch = chunks * (nx * 4 + nu + 8) * f;

@@ -57,7 +57,7 @@ impl Shape {
             ctrl_strides: strides(&p.controls),
             ctrl_off,
             state_pts: p.states.iter().map(Axis::len).sum(),
-            continuous: p.states.iter().filter(|a| !a.is_categorical()).count(),
+            continuous: crate::axis::continuous_count(&p.states),
         }
     }
 }
@@ -337,7 +337,7 @@ impl<M: Model> Solver<M> {
             Infeasibility::Finite { penalty } => penalty,
         };
         let fwd = Scratch::new(shape.nx, M::STEP_BLOCKS);
-        let pairs = if level_set && shape.continuous <= 2 {
+        let pairs = if problem.interleaves_levels() {
             vec![[0.0; 2]; shape.nodes]
         } else {
             Vec::new()
@@ -824,7 +824,8 @@ impl<M: Model> Solver<M> {
         } else {
             (&mut self.tables.stage_level, &[])
         };
-        let pairs = if level_set && !self.pairs.is_empty() {
+        // The last stage reads the final constraint exactly, not the interleaved table.
+        let pairs = if level_set && !self.pairs.is_empty() && k + 1 < h {
             for ((p, &v), &l) in self.pairs.iter_mut().zip(next_v).zip(next_l) {
                 *p = [v, l];
             }
@@ -1057,7 +1058,8 @@ pub(crate) struct NextTables<'a> {
     pub(crate) coords: &'a [f64],
     pub(crate) v: &'a [f64],
     pub(crate) l: &'a [f64],
-    /// `v` and `l` interleaved (the backward level-set pass on small grids only).
+    /// `v` and `l` interleaved (the backward level-set pass on small grids, before its last
+    /// stage, only).
     pub(crate) pairs: Option<&'a [[f64; 2]]>,
     /// Stage `k` is the last of the solve: `k + 1` is the final stage.
     pub(crate) last: bool,
@@ -1199,7 +1201,7 @@ impl<'a, L> InterpNext<'a, L> {
             coords: t.coords,
             v: t.v,
             l: t.l,
-            pairs: if t.last { None } else { t.pairs },
+            pairs: t.pairs,
             locator,
             renormalise: problem.settings.infinite_corners == InfiniteCorners::Renormalise,
             exact_level: t.last.then_some(&problem.constraint),
