@@ -208,52 +208,13 @@ fn infeasible(stage: &mut Stage) {
 
 impl StagePredictor<'_> {
     /// The stages of a speed forecast, written into `out[1..]` (`out[0]` the current stage).
+    ///
+    /// [`Mode::Speed`] forecasts the steps' mean speeds (one value past the horizon, for the
+    /// last stage's centred difference). [`Mode::SampleSpeed`] forecasts the cycle's samples:
+    /// the forecaster sees the samples of the measured stages (each one's start, then the
+    /// current one's end) and predicted stage `i` runs from predicted sample `i - 1` to `i`.
     fn speed(&mut self, known: &[Stage], out: &mut [Stage]) {
-        let Self {
-            builder,
-            vehicle,
-            forecaster,
-            recent,
-            values,
-            ..
-        } = self;
-        let (Some(current), Some(forecaster)) = (known.last(), forecaster.as_mut()) else {
-            return;
-        };
-        let Some((first, rest)) = out.split_first_mut() else {
-            return;
-        };
-        first.clone_from(current);
-        recent.clear();
-        recent.extend(known.iter().map(|s| s.speed_m_s));
-        // One value past the horizon, for the last stage's centred difference.
-        values.clear();
-        values.resize(rest.len() + 2, 0.0);
-        forecaster.forecast(recent, values);
-        let dt = current.dt_s;
-        let mut previous: &Stage = first;
-        for (i, stage) in rest.iter_mut().enumerate() {
-            let ahead = i + 1;
-            let at = |k: usize| values.get(k).copied().unwrap_or(f64::NAN);
-            let v = at(ahead).max(0.0);
-            let mut a = (at(ahead + 1) - at(ahead - 1)) / (2.0 * dt);
-            if v == 0.0 {
-                a = a.max(0.0);
-            }
-            let request = vehicle.wheel_request(v, a, current.grade);
-            fill_predicted(builder, None, request, (v, current.grade), previous, stage);
-            stage.step = current.step + ahead;
-            stage.time_s = current.time_s + ahead as f64 * dt;
-            previous = stage;
-        }
-    }
-}
-
-impl StagePredictor<'_> {
-    /// The stages of a sampled-speed forecast, written into `out[1..]` (`out[0]` the current
-    /// stage): the forecaster sees the samples of the measured stages (each one's start, then
-    /// the current one's end) and predicted stage `i` runs from predicted sample `i - 1` to `i`.
-    fn samples(&mut self, known: &[Stage], out: &mut [Stage]) {
+        let samples = self.mode == Mode::SampleSpeed;
         let Self {
             builder,
             vehicle,
@@ -271,26 +232,30 @@ impl StagePredictor<'_> {
         first.clone_from(current);
         let vehicle: &Vehicle = vehicle;
         recent.clear();
-        recent.extend(known.iter().map(|s| end_samples(vehicle, s).0));
-        recent.push(end_samples(vehicle, current).1);
+        if samples {
+            recent.extend(known.iter().map(|s| end_samples(vehicle, s).0));
+            recent.push(end_samples(vehicle, current).1);
+        } else {
+            recent.extend(known.iter().map(|s| s.speed_m_s));
+        }
         values.clear();
-        values.resize(rest.len() + 1, 0.0);
+        values.resize(rest.len() + if samples { 1 } else { 2 }, 0.0);
         forecaster.forecast(recent, values);
         let dt = current.dt_s;
         let mut previous: &Stage = first;
         for (i, stage) in rest.iter_mut().enumerate() {
             let ahead = i + 1;
-            let at = |k: usize| values.get(k).copied().unwrap_or(f64::NAN).max(0.0);
-            let (v0, v1) = (at(ahead - 1), at(ahead));
-            let request = vehicle.wheel_request(0.5 * (v0 + v1), (v1 - v0) / dt, current.grade);
-            fill_predicted(
-                builder,
-                None,
-                request,
-                (0.5 * (v0 + v1), current.grade),
-                previous,
-                stage,
-            );
+            let at = |k: usize| values.get(k).copied().unwrap_or(f64::NAN);
+            let (v, a) = if samples {
+                let (v0, v1) = (at(ahead - 1).max(0.0), at(ahead).max(0.0));
+                (0.5 * (v0 + v1), (v1 - v0) / dt)
+            } else {
+                let v = at(ahead).max(0.0);
+                let a = (at(ahead + 1) - at(ahead - 1)) / (2.0 * dt);
+                (v, if v == 0.0 { a.max(0.0) } else { a })
+            };
+            let request = vehicle.wheel_request(v, a, current.grade);
+            fill_predicted(builder, None, request, (v, current.grade), previous, stage);
             stage.step = current.step + ahead;
             stage.time_s = current.time_s + ahead as f64 * dt;
             previous = stage;
@@ -341,8 +306,7 @@ impl Predictor<Stage> for StagePredictor<'_> {
                 }
                 self.decay(out);
             }
-            Mode::Speed => self.speed(known, out),
-            Mode::SampleSpeed => self.samples(known, out),
+            Mode::Speed | Mode::SampleSpeed => self.speed(known, out),
         }
     }
 
