@@ -733,15 +733,7 @@ impl<'a> StageBuilder<'a> {
         if feasible > 0 {
             return self.assess(out);
         }
-        if battery_min_w < f64::INFINITY {
-            let available_w = self.model.battery().max_discharge_power_w;
-            return Ok(Some(Shortfall::Power {
-                required_w: battery_min_w,
-                available_w,
-                shortfall_w: battery_min_w - available_w,
-            }));
-        }
-        Ok(Some(self.torque_shortfall(request)?))
+        Ok(Some(self.shortfall(request, battery_min_w)?))
     }
 
     /// The fatigue half of [`StageBuilder::fill`], for a stage whose feasible entries hold
@@ -974,6 +966,24 @@ impl<'a> StageBuilder<'a> {
             t1,
             t2,
         )
+    }
+
+    /// What is missing when no control is feasible: the battery's power if some control failed
+    /// only on it (`battery_min_w`, the least such power; `inf` if none), else the torque.
+    pub(crate) fn shortfall(
+        &self,
+        request: &WheelRequest,
+        battery_min_w: f64,
+    ) -> Result<Shortfall, EmsError> {
+        if battery_min_w < f64::INFINITY {
+            let available_w = self.model.battery().max_discharge_power_w;
+            return Ok(Shortfall::Power {
+                required_w: battery_min_w,
+                available_w,
+                shortfall_w: battery_min_w - available_w,
+            });
+        }
+        self.torque_shortfall(request)
     }
 
     /// The most torque the motors give at the request's speed, and what is missing.

@@ -181,15 +181,7 @@ impl StageBuilder<'_> {
             // Driven with the most the powertrain delivers: `fill`'s search, on the slow path.
             return self.fill(request, dt_s, out);
         }
-        if battery_min_w < f64::INFINITY {
-            let available_w = self.model.battery().max_discharge_power_w;
-            return Ok(Some(Shortfall::Power {
-                required_w: battery_min_w,
-                available_w,
-                shortfall_w: battery_min_w - available_w,
-            }));
-        }
-        Ok(Some(self.torque_shortfall(request)?))
+        Ok(Some(self.shortfall(request, battery_min_w)?))
     }
 
     /// Resolves `held` at wheel speed `w` and step `dt_s`: EM1's grid with its EM1 and sun
