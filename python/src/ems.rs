@@ -271,16 +271,14 @@ impl PyEms {
         threads: Option<usize>,
         on_unfollowable: &str,
     ) -> PyResult<Self> {
-        let on_unfollowable = match on_unfollowable {
-            "error" => OnUnfollowable::Error,
-            "drive" => OnUnfollowable::Drive,
-            other => {
-                return Err(errors::input(format!(
-                    "`on_unfollowable` is {other:?}: expected \"error\" or \"drive\" \
-                     (\"skip\" is the CLI's, for several trips)"
-                )));
-            }
-        };
+        let on_unfollowable = choice(
+            "on_unfollowable",
+            on_unfollowable,
+            &[
+                (OnUnfollowable::Error.name(), OnUnfollowable::Error),
+                (OnUnfollowable::Drive.name(), OnUnfollowable::Drive),
+            ],
+        )?;
         let settings = settings(
             threads,
             em1_step_nm,
