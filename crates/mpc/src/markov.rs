@@ -95,6 +95,63 @@ pub struct MarkovChain {
     /// The two class distributions of an expected-path forecast.
     #[serde(skip)]
     scratch: Scratch<(Vec<f64>, Vec<f64>)>,
+    /// The nonzero entries of `transition`, built on the first forecast.
+    #[serde(skip)]
+    sparse: Scratch<SparseRows>,
+}
+
+/// The nonzero entries of a row-major square matrix, row by row (compressed sparse rows).
+///
+/// A class moves only to its neighbouring classes, so a row holds a few nonzero entries among
+/// hundreds: the expected path's vector-matrix product visits only those. Skipping an exact
+/// zero `p * 0.0 = 0.0` changes no sum (the distributions are non-negative), so the product is
+/// the dense one bit for bit.
+#[derive(Debug, Clone, Default)]
+struct SparseRows {
+    /// Row `s` is `columns[starts[s]..starts[s + 1]]` (and the same range of `values`).
+    starts: Vec<usize>,
+    columns: Vec<usize>,
+    values: Vec<f64>,
+    /// The number of entries of the matrix it was built from (`n * n`).
+    built_from: usize,
+}
+
+impl SparseRows {
+    /// Rebuilds the rows of `matrix` (`n x n`, row-major) unless they are built already.
+    fn ensure(&mut self, matrix: &[f64], n: usize) {
+        if self.built_from == matrix.len() && self.starts.len() == n + 1 {
+            return;
+        }
+        self.starts.clear();
+        self.columns.clear();
+        self.values.clear();
+        self.starts.push(0);
+        for row in matrix.chunks(n.max(1)).take(n) {
+            for (c, &p) in row.iter().enumerate() {
+                if p != 0.0 {
+                    self.columns.push(c);
+                    self.values.push(p);
+                }
+            }
+            self.starts.push(self.columns.len());
+        }
+        while self.starts.len() < n + 1 {
+            self.starts.push(self.columns.len());
+        }
+        self.built_from = matrix.len();
+    }
+
+    /// The nonzero entries of row `s`: columns and values.
+    fn row(&self, s: usize) -> (&[usize], &[f64]) {
+        let (a, b) = match (self.starts.get(s), self.starts.get(s + 1)) {
+            (Some(&a), Some(&b)) => (a, b),
+            _ => (0, 0),
+        };
+        (
+            self.columns.get(a..b).unwrap_or(&[]),
+            self.values.get(a..b).unwrap_or(&[]),
+        )
+    }
 }
 
 impl MarkovChain {
@@ -173,6 +230,7 @@ impl MarkovChain {
             transition: counts,
             mean_increment,
             scratch: Scratch::default(),
+            sparse: Scratch::default(),
         })
     }
 
@@ -276,6 +334,8 @@ impl Forecaster for MarkovChain {
                 }
             }
             MarkovPath::Expected => {
+                let sparse = &mut self.sparse.0;
+                sparse.ensure(&self.transition, n);
                 let (p, q) = &mut self.scratch.0;
                 p.clear();
                 p.resize(n, 0.0);
@@ -291,9 +351,13 @@ impl Forecaster for MarkovChain {
                             if ps == 0.0 {
                                 continue;
                             }
-                            let row = self.transition.get(s * n..(s + 1) * n).unwrap_or(&[]);
-                            for (qc, &pc) in q.iter_mut().zip(row) {
-                                *qc += ps * pc;
+                            // Only the row's nonzero entries: the same sums as the
+                            // dense product (see `SparseRows`).
+                            let (columns, values) = sparse.row(s);
+                            for (&c, &pc) in columns.iter().zip(values) {
+                                if let Some(qc) = q.get_mut(c) {
+                                    *qc += ps * pc;
+                                }
                             }
                         }
                         std::mem::swap(p, q);
@@ -362,6 +426,71 @@ mod tests {
             let mut out = [0.0; 8];
             chain.forecast(&[12.0, 12.0], &mut out);
             assert_eq!(out, [12.0; 8], "{path:?}");
+        }
+        Ok(())
+    }
+
+    /// The expected path as the dense vector x matrix product over every entry.
+    fn dense_expected(chain: &MarkovChain, recent: &[f64], out: &mut [f64]) {
+        let n = chain.classes();
+        let (v0, dv) = (
+            recent[recent.len() - 1],
+            recent[recent.len() - 1] - recent[recent.len() - 2],
+        );
+        let mut p = vec![0.0; n];
+        p[chain.class(v0, dv)] = 1.0;
+        let mut value = v0;
+        for (i, o) in out.iter_mut().enumerate() {
+            if i > 0 {
+                let mut q = vec![0.0; n];
+                for (s, &ps) in p.iter().enumerate() {
+                    for (qc, &pc) in q.iter_mut().zip(&chain.transition()[s * n..(s + 1) * n]) {
+                        *qc += ps * pc;
+                    }
+                }
+                p = q;
+                let expected: f64 = p
+                    .iter()
+                    .zip(chain.mean_increments())
+                    .map(|(a, b)| a * b)
+                    .sum();
+                value = chain.bounds.clamp(value + expected);
+            }
+            *o = value;
+        }
+    }
+
+    #[test]
+    fn the_sparse_product_gives_the_dense_forecast_bit_for_bit() -> Result<(), MpcError> {
+        // Irregular trips, so that distributions spread over many classes with inexact sums.
+        let trips: Vec<Vec<f64>> = (0..4)
+            .map(|k| {
+                (0..400)
+                    .map(|t| {
+                        let t = f64::from(t);
+                        (12.0 + 9.0 * (t / (7.0 + f64::from(k))).sin() + 3.0 * (t / 2.3).cos())
+                            .max(0.0)
+                    })
+                    .collect()
+            })
+            .collect();
+        let series: Vec<&[f64]> = trips.iter().map(Vec::as_slice).collect();
+        let mut chain = MarkovChain::fit(
+            Classes::new(0.0, 25.0, 20),
+            Classes::new(-4.0, 4.0, 9),
+            MarkovPath::Expected,
+            Bounds::new(0.0, f64::INFINITY),
+            &series,
+        )?;
+        let zeros = chain.transition().iter().filter(|&&p| p == 0.0).count();
+        assert!(zeros > chain.transition().len() / 2, "{zeros}");
+        for t in 1..trips[0].len() {
+            let recent = &trips[0][t - 1..=t];
+            let mut sparse = [0.0; 15];
+            let mut dense = [0.0; 15];
+            chain.forecast(recent, &mut sparse);
+            dense_expected(&chain, recent, &mut dense);
+            assert_eq!(sparse.map(f64::to_bits), dense.map(f64::to_bits), "t = {t}");
         }
         Ok(())
     }
