@@ -178,7 +178,10 @@ impl ControlLayout {
 }
 
 /// One stage of the problem: the request and the table of its controls (the DP model's input).
-#[derive(Debug, Clone, PartialEq, Default)]
+///
+/// `clone_from` copies into the target's own entry buffer (no allocation once it is large
+/// enough), so a receding horizon that copies stages every step allocates nothing.
+#[derive(Debug, PartialEq, Default)]
 pub struct Stage {
     /// Step of the cycle (absolute, also inside a receding horizon).
     pub step: usize,
@@ -211,6 +214,45 @@ pub struct Stage {
     /// step driven under [`crate::OnUnfollowable::Drive`], the request's torque less the most
     /// the powertrain delivers (then [`Stage::request`] is the delivered one).
     pub undelivered_nm: f64,
+}
+
+impl Clone for Stage {
+    fn clone(&self) -> Self {
+        let mut out = Self::default();
+        out.clone_from(self);
+        out
+    }
+
+    fn clone_from(&mut self, source: &Self) {
+        // Destructured, so that a new field cannot be forgotten here.
+        let Self {
+            step,
+            time_s,
+            dt_s,
+            speed_m_s,
+            grade,
+            request,
+            em2_kinetic_j,
+            machine_speeds_rad_s,
+            entries,
+            limit_bound,
+            overload,
+            undelivered_nm,
+        } = source;
+        self.step = *step;
+        self.time_s = *time_s;
+        self.dt_s = *dt_s;
+        self.speed_m_s = *speed_m_s;
+        self.grade = *grade;
+        self.request = *request;
+        self.em2_kinetic_j = *em2_kinetic_j;
+        self.machine_speeds_rad_s = *machine_speeds_rad_s;
+        self.entries.clear();
+        self.entries.extend_from_slice(entries);
+        self.limit_bound = *limit_bound;
+        self.overload = *overload;
+        self.undelivered_nm = *undelivered_nm;
+    }
 }
 
 impl Stage {
