@@ -142,7 +142,9 @@ pub enum ThresholdBasis {
 /// above it, as in eq. (19).
 ///
 /// The default is the paper's table for the wheel torque request in N m: 0.1 s below 100,
-/// 1 s from 100 to below 1000, 0.1 s from 1000, applied to `|M_req|` ([`ThresholdBasis`]).
+/// 1 s from 100 to below 1000, 0.1 s from 1000, applied to `|M_req|` ([`ThresholdBasis`]),
+/// with a decayed request below [`DecayTable::DEFAULT_NEGLIGIBLE`] in magnitude taken as 0
+/// (`negligible`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct DecayTable {
@@ -153,6 +155,14 @@ pub struct DecayTable {
     pub time_constants_s: Vec<f64>,
     /// Whether bands are chosen on `|M|` (default) or on the signed `M`.
     pub basis: ThresholdBasis,
+    /// A predicted (decayed) value smaller than this in magnitude is exactly 0, in the unit of
+    /// the request (N m for the wheel torque); `0` keeps eq. (18) as it is. Eq. (18) falls as
+    /// `e^-10` per 1-s step in the paper's fast bands, so a request of 1000 N m is 5e-2 N m one
+    /// step ahead and 2e-6 N m two steps ahead: such a tail is far below any model's
+    /// resolution, and as an exact 0 the predicted stages that follow are equal requests, whose
+    /// tables a controller builds once. Default [`DecayTable::DEFAULT_NEGLIGIBLE`]; finite and
+    /// `>= 0`. The current value (`ahead = 0`) is never changed.
+    pub negligible: f64,
 }
 
 impl Default for DecayTable {
@@ -162,13 +172,28 @@ impl Default for DecayTable {
 }
 
 impl DecayTable {
-    /// Eq. (19): `T_d` = 0.1 s for `|M| >= 1000`, 1 s for `100 <= |M| < 1000`, 0.1 s below 100.
+    /// The default [`DecayTable::negligible`]: 1e-3, for a wheel torque in N m 4000 times
+    /// finer than the 4 N m EM1 grid of the Speed4E study (it changes the study's MPC results by
+    /// nothing at 9 digits: `docs/benchmarks.md`).
+    pub const DEFAULT_NEGLIGIBLE: f64 = 1e-3;
+
+    /// Eq. (19): `T_d` = 0.1 s for `|M| >= 1000`, 1 s for `100 <= |M| < 1000`, 0.1 s below 100;
+    /// decayed values below [`DecayTable::DEFAULT_NEGLIGIBLE`] are 0 (set
+    /// [`DecayTable::negligible`] to 0 for eq. 18 to the last bit).
     pub fn paper() -> Self {
         Self {
             thresholds: vec![100.0, 1000.0],
             time_constants_s: vec![0.1, 1.0, 0.1],
             basis: ThresholdBasis::Absolute,
+            negligible: Self::DEFAULT_NEGLIGIBLE,
         }
+    }
+
+    /// The same table with [`DecayTable::negligible`] set to `negligible`.
+    #[must_use]
+    pub fn with_negligible(mut self, negligible: f64) -> Self {
+        self.negligible = negligible;
+        self
     }
 
     /// Checks the table.
@@ -215,6 +240,13 @@ impl DecayTable {
                 ));
             }
         }
+        if !(self.negligible.is_finite() && self.negligible >= 0.0) {
+            return Err(setting(
+                "decay.negligible",
+                self.negligible,
+                "finite and >= 0 (0 keeps every decayed value)",
+            ));
+        }
         Ok(())
     }
 
@@ -237,24 +269,35 @@ impl DecayTable {
     }
 
     /// Eq. (18): the request predicted `ahead` steps of `step_s` seconds after a current request
-    /// of `request`, `request * exp(-ahead * step_s / T_d(request))`. `ahead = 0` gives `request`
-    /// exactly.
+    /// of `request`, `request * exp(-ahead * step_s / T_d(request))`, or 0 where that is smaller
+    /// in magnitude than [`DecayTable::negligible`]. `ahead = 0` gives `request` exactly.
     pub fn predict(&self, request: f64, ahead: usize, step_s: f64) -> f64 {
         if ahead == 0 {
             return request;
         }
-        request * (-(ahead as f64) * step_s / self.time_constant_s(request)).exp()
+        self.cut(request * (-(ahead as f64) * step_s / self.time_constant_s(request)).exp())
     }
 
-    /// Eq. (18) for `ahead = 0..out.len()` at once (one table lookup).
+    /// Eq. (18) for `ahead = 0..out.len()` at once (one table lookup), as
+    /// [`DecayTable::predict`].
     pub fn predict_into(&self, request: f64, step_s: f64, out: &mut [f64]) {
         let rate = step_s / self.time_constant_s(request);
         for (i, o) in out.iter_mut().enumerate() {
             *o = if i == 0 {
                 request
             } else {
-                request * (-(i as f64) * rate).exp()
+                self.cut(request * (-(i as f64) * rate).exp())
             };
+        }
+    }
+
+    /// A decayed value, or 0 below [`DecayTable::negligible`].
+    #[inline]
+    fn cut(&self, decayed: f64) -> f64 {
+        if decayed.abs() < self.negligible {
+            0.0
+        } else {
+            decayed
         }
     }
 }
@@ -449,11 +492,40 @@ mod tests {
     }
 
     #[test]
+    fn a_negligible_decayed_value_is_zero_and_zero_keeps_eq_18() -> Result<(), MpcError> {
+        let exact = DecayTable::paper().with_negligible(0.0);
+        let cut = DecayTable::paper().with_negligible(1e-3);
+        exact.validate()?;
+        cut.validate()?;
+        // 1500 N m decays as e^-10 per step: 6.8e-2 one step ahead, 3.1e-6 two steps ahead.
+        for m in [1500.0, -1500.0] {
+            assert_eq!(cut.predict(m, 0, 1.0), m);
+            assert_eq!(cut.predict(m, 1, 1.0), exact.predict(m, 1, 1.0));
+            assert!(exact.predict(m, 2, 1.0).abs() > 0.0);
+            assert_eq!(cut.predict(m, 2, 1.0).to_bits(), 0.0f64.to_bits());
+            let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
+            cut.predict_into(m, 1.0, &mut a);
+            exact.predict_into(m, 1.0, &mut b);
+            assert_eq!(a, [m, b[1], 0.0, 0.0]);
+        }
+        for bad in [-1.0, f64::NAN, f64::INFINITY] {
+            let e = DecayTable::paper().with_negligible(bad).validate().err();
+            assert!(
+                e.map(|e| e.to_string())
+                    .is_some_and(|e| e.starts_with("setting `decay.negligible`")),
+                "{bad}"
+            );
+        }
+        Ok(())
+    }
+
+    #[test]
     fn infinite_time_constant_holds() -> Result<(), MpcError> {
         let t = DecayTable {
             thresholds: vec![],
             time_constants_s: vec![f64::INFINITY],
             basis: ThresholdBasis::Absolute,
+            negligible: 0.0,
         };
         t.validate()?;
         assert_eq!(t.predict(42.0, 7, 1.0), 42.0);
@@ -493,7 +565,7 @@ mod tests {
             let table = DecayTable {
                 thresholds,
                 time_constants_s,
-                basis: ThresholdBasis::Absolute,
+                ..DecayTable::paper()
             };
             let err = DecayingRequest::new(Scalar, table, 1.0).err();
             assert_eq!(err.map(|e| e.to_string()).as_deref(), Some(msg));

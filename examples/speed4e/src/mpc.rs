@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use lifedrive_ems::{
-    EmsResult, Gap, MpcOptions, StageForecastError, Strategy, TripMix, Weights,
+    EmsResult, Gap, MpcOptions, Prediction, StageForecastError, Strategy, TripMix, Weights,
     stage_forecast_error,
 };
 use serde::Serialize;
@@ -30,6 +30,10 @@ pub(crate) struct Args {
     /// How the wheel request over the horizon is predicted.
     #[arg(long, value_enum, default_value_t = PredictorArg::ExpDecay)]
     pub(crate) predictor: PredictorArg,
+    /// With `exp-decay`: a decayed wheel torque request below this, N m, is exactly 0
+    /// (`DecayTable::negligible`); 0 keeps eq. (18) to the last bit.
+    #[arg(long, value_name = "NM", default_value_t = lifedrive_ems::DecayTable::DEFAULT_NEGLIGIBLE)]
+    pub(crate) negligible_torque: f64,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub(crate) json: bool,
@@ -40,8 +44,11 @@ pub(crate) struct Args {
 
 pub(crate) fn run(args: &Args) -> Result<()> {
     let beta = args.beta.beta()?;
-    let options = MpcOptions::new(args.horizon, args.control_horizon)
-        .with_prediction(args.predictor.prediction()?);
+    let mut prediction = args.predictor.prediction()?;
+    if let Prediction::ExpDecay { table, .. } = &mut prediction {
+        table.negligible = args.negligible_torque;
+    }
+    let options = MpcOptions::new(args.horizon, args.control_horizon).with_prediction(prediction);
     options.validate()?;
     let paths = args.problem.cycle_paths()?;
     if paths.len() > 1 {
@@ -85,8 +92,12 @@ pub(crate) fn run(args: &Args) -> Result<()> {
 
 /// The receding-horizon lines of a summary.
 fn print_mpc_lines(summary: &MpcSummary) {
+    let negligible = summary
+        .decay_negligible_nm
+        .map(|n| format!(" (decayed requests below {n:e} N m are 0)"))
+        .unwrap_or_default();
     out!(
-        "horizon            m_p = {}, m_c = {}, {} predictor, {} fallbacks",
+        "horizon            m_p = {}, m_c = {}, {} predictor{negligible}, {} fallbacks",
         summary.horizon,
         summary.control_horizon,
         summary.predictor.name(),

@@ -689,6 +689,9 @@ pub(crate) struct MpcSummary {
     pub(crate) horizon: usize,
     pub(crate) control_horizon: usize,
     pub(crate) predictor: PredictorArg,
+    /// With exp-decay, the table's `negligible`: decayed requests below it, N m, were 0.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub(crate) decay_negligible_nm: Option<f64>,
     /// Runtime over the cycle's duration (below 1: faster than real time).
     pub(crate) real_time_factor: f64,
     pub(crate) solve_time_ms: SolveTimes,
@@ -723,6 +726,10 @@ impl MpcSummary {
             horizon: options.prediction_horizon,
             control_horizon: options.control_horizon,
             predictor,
+            decay_negligible_nm: match &options.prediction {
+                Prediction::ExpDecay { table, .. } => Some(table.negligible),
+                _ => None,
+            },
             speed_rmse_m_s: None,
             wheel_torque_rmse_nm: None,
             real_time_factor: if duration_s > 0.0 {
