@@ -114,6 +114,19 @@ pub(crate) fn lerp(y0: f64, y1: f64, t: f64) -> f64 {
     ((1.0 - t) * y0 + t * y1).max(y0.min(y1)).min(y0.max(y1))
 }
 
+/// [`lerp`] for finite `y0`, `y1` and `t` and no `-0.0` among `y0`, `y1`, with comparisons
+/// instead of `f64::max` and `f64::min` (whose NaN handling keeps a row's loop from
+/// vectorising): the same bits. Without NaN the two differ only in which zero they return
+/// between `-0.0` and `+0.0`, and with no `-0.0` among the inputs none arises (the products and
+/// their sum are `+0.0` where they are zero).
+#[inline]
+fn lerp_finite(y0: f64, y1: f64, t: f64) -> f64 {
+    let r = (1.0 - t) * y0 + t * y1;
+    let (lo, hi) = if y0 < y1 { (y0, y1) } else { (y1, y0) };
+    let r = if r < lo { lo } else { r };
+    if r > hi { hi } else { r }
+}
+
 /// Applies the out-of-grid policy to one coordinate.
 #[inline]
 fn resolve(axis: &[f64], name: &'static str, v: f64, policy: OutOfGrid) -> Result<f64, Error> {
@@ -277,6 +290,10 @@ pub struct Map2d {
     y: Vec<f64>,
     z: Vec<f64>,
     out_of_grid: OutOfGrid,
+    /// Whether some value is `-0.0` (then rows are interpolated by [`lerp`] itself; see
+    /// [`Map2d::fill_row_at_x_clamped`]). Follows from `z`.
+    #[serde(skip_serializing)]
+    negative_zero: bool,
 }
 
 /// The unvalidated file form of [`Map2d`].
@@ -328,11 +345,13 @@ impl Map2d {
             });
         }
         check_finite("z", &z)?;
+        let negative_zero = z.iter().any(|v| v.to_bits() == (-0.0f64).to_bits());
         Ok(Self {
             x,
             y,
             z,
             out_of_grid,
+            negative_zero,
         })
     }
 
@@ -460,7 +479,11 @@ impl Map2d {
             &self.z[(i + 1) * ny..(i + 2) * ny],
         );
         out.clear();
-        out.extend(lo.iter().zip(hi).map(|(&a, &b)| lerp(a, b, t)));
+        if self.negative_zero {
+            out.extend(lo.iter().zip(hi).map(|(&a, &b)| lerp(a, b, t)));
+        } else {
+            out.extend(lo.iter().zip(hi).map(|(&a, &b)| lerp_finite(a, b, t)));
+        }
     }
 
     /// The smallest value.
@@ -554,6 +577,38 @@ mod tests {
                 ..
             }
         ));
+    }
+
+    proptest::proptest! {
+        /// The comparison form is `lerp` bit for bit on finite values without `-0.0` (ties,
+        /// zeros, opposite signs and the nodes included).
+        #[test]
+        fn the_comparison_lerp_is_lerp(
+            y0 in proptest::prop_oneof![-1e3..1e3f64, proptest::strategy::Just(0.0), proptest::strategy::Just(1.0)],
+            y1 in proptest::prop_oneof![-1e3..1e3f64, proptest::strategy::Just(0.0), proptest::strategy::Just(-1.0)],
+            t in proptest::prop_oneof![0.0..=1.0f64, proptest::strategy::Just(0.0), proptest::strategy::Just(1.0)],
+        ) {
+            for (a, b) in [(y0, y1), (y0, y0), (y1, y1), (y0, -y0)] {
+                let (a, b) = (a + 0.0, b + 0.0); // -0.0 + 0.0 is +0.0
+                proptest::prop_assert_eq!(lerp_finite(a, b, t).to_bits(), lerp(a, b, t).to_bits());
+            }
+        }
+    }
+
+    #[test]
+    fn a_row_of_a_map_with_a_negative_zero_takes_lerp() {
+        let m = Map2d::new(
+            vec![0.0, 1.0],
+            vec![0.0, 1.0],
+            vec![-0.0, 1.0, 0.0, 2.0],
+            OutOfGrid::Clamp,
+        )
+        .unwrap();
+        assert!(m.negative_zero);
+        assert!(!map().negative_zero);
+        let mut row = Vec::new();
+        m.fill_row_at_x_clamped(0.5, &mut row);
+        assert_eq!(row, vec![lerp(-0.0, 0.0, 0.5), lerp(1.0, 2.0, 0.5)]);
     }
 
     fn map() -> Map2d {
