@@ -21,7 +21,7 @@ use std::time::Instant;
 
 use lifedrive_fatigue::{FailureMode, GearPart, StepDamage};
 use lifedrive_powertrain::{
-    DriveCycle, Infeasible, Speed4e, Speed4eAtSpeed, St2Gear, WheelRequest,
+    DriveCycle, Infeasible, OperatingPoint, Speed4e, Speed4eAtSpeed, St2Gear, WheelRequest,
 };
 
 use crate::settings::{BetaScaling, EmsSettings, FlankAccounting, StaticLimits};
@@ -529,6 +529,8 @@ pub(crate) struct StageBuilder<'a> {
     ratios: [f64; 2],
     /// The Pareto pass's candidates (reused).
     scratch: Vec<(f64, f64, usize)>,
+    /// The sun's side per grid index in [`StageBuilder::assess`] (reused).
+    suns: Vec<Option<(u64, Side)>>,
     pub(crate) operating_points: u64,
 }
 
@@ -572,6 +574,7 @@ impl<'a> StageBuilder<'a> {
             em2_inertia_kg_m2: model.em2().rotor_inertia_kg_m2(),
             ratios,
             scratch: Vec::with_capacity(layout.grid_len()),
+            suns: Vec::with_capacity(layout.grid_len()),
             operating_points: 0,
         })
     }
@@ -713,10 +716,12 @@ impl<'a> StageBuilder<'a> {
         let slice = &self.slice;
         let speeds = &mut out.machine_speeds_rad_s;
         *speeds = [0.0; 3];
-        let mut bad: Option<NonFinite> = None;
-        let mut eval = |c: usize, t: f64, gear: St2Gear, entries: &mut [Entry]| match slice
-            .operating_point(torque, t, gear)
-        {
+        // The first non-finite value in control order (its index with it).
+        let mut bad: Option<(usize, NonFinite)> = None;
+        let mut record = |c: usize,
+                          gear: St2Gear,
+                          point: Result<OperatingPoint, Infeasible>,
+                          entries: &mut [Entry]| match point {
             Ok(p) => {
                 speeds[0] = p.em1.speed_rad_s;
                 if gear != St2Gear::Neutral {
@@ -725,14 +730,17 @@ impl<'a> StageBuilder<'a> {
                 let energy_j = p.battery_power_w() * dt_s;
                 // A NaN or an infinity would surface far away, as a NaN stage cost of the DP
                 // (or, here, as a control silently infeasible): name it.
-                if bad.is_none() && !energy_j.is_finite() {
-                    bad = Some(NonFinite {
-                        part: 2,
-                        quantity: "battery energy",
-                        value: energy_j,
-                        torque_nm: p.em1.torque_nm,
-                        speed_rad_s: p.em1.speed_rad_s,
-                    });
+                if !energy_j.is_finite() && bad.is_none_or(|(first, _)| c < first) {
+                    bad = Some((
+                        c,
+                        NonFinite {
+                            part: 2,
+                            quantity: "battery energy",
+                            value: energy_j,
+                            torque_nm: p.em1.torque_nm,
+                            speed_rad_s: p.em1.speed_rad_s,
+                        },
+                    ));
                 }
                 entries[c] = Entry {
                     em1_torque_nm: p.em1.torque_nm,
@@ -748,28 +756,45 @@ impl<'a> StageBuilder<'a> {
             Err(_) => {}
         };
         let mut points = 1u64;
-        eval(0, neutral_torque, St2Gear::Neutral, &mut out.entries);
-        for (g, gear) in [St2Gear::First, St2Gear::Second].into_iter().enumerate() {
-            if slice.em2_torque_limits_nm(gear).is_err() {
-                continue;
+        record(
+            0,
+            St2Gear::Neutral,
+            slice.operating_point(torque, neutral_torque, St2Gear::Neutral),
+            &mut out.entries,
+        );
+        // The grid of this stage: the lower limit, the multiples inside, the upper limit. EM1's
+        // side of a control depends on its torque alone, so it is evaluated once for both
+        // gears (`operating_point` is `em1_side` then `complete`: the same values).
+        let gears = [St2Gear::First, St2Gear::Second]
+            .map(|gear| (gear, slice.em2_torque_limits_nm(gear).is_ok()));
+        let torques = std::iter::once(t_min)
+            .chain(
+                self.multiples
+                    .iter()
+                    .copied()
+                    .filter(|&t| t > t_min && t < t_max),
+            )
+            .chain((t_max > t_min).then_some(t_max));
+        let any_gear = gears.iter().any(|&(_, open)| open);
+        for (j, t) in torques
+            .enumerate()
+            .take(if any_gear { usize::MAX } else { 0 })
+        {
+            let em1 = slice.em1_side(t);
+            for (g, &(gear, open)) in gears.iter().enumerate() {
+                if !open {
+                    continue;
+                }
+                let point = match &em1 {
+                    Ok(em1) => slice.complete(torque, em1, gear),
+                    Err(e) => Err(*e),
+                };
+                record(1 + g * n + j, gear, point, &mut out.entries);
+                points += 1;
             }
-            let base = 1 + g * n;
-            // The grid of this stage: the lower limit, the multiples inside, the upper limit.
-            let mut j = 0;
-            eval(base, t_min, gear, &mut out.entries);
-            j += 1;
-            for &t in self.multiples.iter().filter(|&&t| t > t_min && t < t_max) {
-                eval(base + j, t, gear, &mut out.entries);
-                j += 1;
-            }
-            if t_max > t_min {
-                eval(base + j, t_max, gear, &mut out.entries);
-                j += 1;
-            }
-            points += j as u64;
         }
         self.operating_points += points;
-        if let Some(b) = bad {
+        if let Some((_, b)) = bad {
             return Err(self.non_finite(out, b));
         }
         if feasible > 0 {
@@ -793,7 +818,13 @@ impl<'a> StageBuilder<'a> {
         let dt_s = out.dt_s;
         let scale = self.beta_scaling.factor(dt_s);
         let w1 = out.machine_speeds_rad_s[0];
+        let n = self.layout.grid_len();
         let mut bad: Option<NonFinite> = None;
+        // The sun's side depends on EM1's torque alone: the first gear's, by grid index, serves
+        // the second where the torque is the same bits.
+        let mut suns = std::mem::take(&mut self.suns);
+        suns.clear();
+        suns.resize(n, None);
         for (c, e) in out.entries.iter_mut().enumerate() {
             if !e.is_feasible() {
                 continue;
@@ -803,7 +834,17 @@ impl<'a> StageBuilder<'a> {
                 0 => 0.0,
                 g => out.machine_speeds_rad_s[g],
             };
-            let sun = self.sun_side(e.em1_torque_nm, w1, dt_s);
+            let t1 = e.em1_torque_nm;
+            let known = c.checked_sub(1).and_then(|k| suns.get_mut(k % n.max(1)));
+            let sun = match known {
+                Some(Some((bits, side))) if *bits == t1.to_bits() => *side,
+                Some(slot) => {
+                    let side = self.sun_side(t1, w1, dt_s);
+                    *slot = Some((t1.to_bits(), side));
+                    side
+                }
+                None => self.sun_side(t1, w1, dt_s),
+            };
             let pinion = self.pinion_side(e.em2_torque_nm, w2, dt_s);
             if let Some(b) = self.assess_entry(e, sun, pinion, scale)
                 && bad.is_none()
@@ -811,6 +852,7 @@ impl<'a> StageBuilder<'a> {
                 bad = Some(b);
             }
         }
+        self.suns = suns;
         if let Some(b) = bad {
             return Err(self.non_finite(out, b));
         }
