@@ -344,16 +344,28 @@ impl Forecaster for MarkovChain {
                 if let Some(p0) = p.get_mut(start) {
                     *p0 = 1.0;
                 }
+                // Where `p` and `q` may be nonzero (both are exactly 0 outside): the product
+                // and the expected increment visit only that range.
+                let mut p_range = start..(start + 1).min(n);
+                let mut q_range = 0..0;
                 for (i, o) in out.iter_mut().enumerate() {
                     if i > 0 {
-                        q.fill(0.0);
-                        for (s, &ps) in p.iter().enumerate() {
+                        q.get_mut(q_range.clone())
+                            .into_iter()
+                            .for_each(|q| q.fill(0.0));
+                        let (mut lo, mut hi) = (n, 0);
+                        let support = p.get(p_range.clone()).unwrap_or(&[]);
+                        for (s, &ps) in (p_range.start..).zip(support) {
                             if ps == 0.0 {
                                 continue;
                             }
                             // Only the row's nonzero entries: the same sums as the
                             // dense product (see `SparseRows`).
                             let (columns, values) = sparse.row(s);
+                            if let (Some(&first), Some(&last)) = (columns.first(), columns.last()) {
+                                lo = lo.min(first);
+                                hi = hi.max(last + 1);
+                            }
                             for (&c, &pc) in columns.iter().zip(values) {
                                 if let Some(qc) = q.get_mut(c) {
                                     *qc += ps * pc;
@@ -361,8 +373,19 @@ impl Forecaster for MarkovChain {
                             }
                         }
                         std::mem::swap(p, q);
-                        let expected: f64 =
-                            p.iter().zip(&self.mean_increment).map(|(a, b)| a * b).sum();
+                        q_range = p_range;
+                        p_range = lo.min(hi)..hi;
+                        let dot = |r: std::ops::Range<usize>| -> f64 {
+                            let (a, b) = (p.get(r.clone()), self.mean_increment.get(r));
+                            a.zip(b)
+                                .map_or(0.0, |(a, b)| a.iter().zip(b).map(|(a, b)| a * b).sum())
+                        };
+                        // The terms outside the range are zeros, which change no sum but an
+                        // all-zero one's sign: then the whole sum, as the dense product.
+                        let mut expected = dot(p_range.clone());
+                        if expected == 0.0 {
+                            expected = dot(0..n);
+                        }
                         value = self.bounds.clamp(value + expected);
                     }
                     *o = value;
