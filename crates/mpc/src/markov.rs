@@ -95,9 +95,10 @@ pub struct MarkovChain {
     /// The two class distributions of an expected-path forecast.
     #[serde(skip)]
     scratch: Scratch<(Vec<f64>, Vec<f64>)>,
-    /// The nonzero entries of `transition`, built on the first forecast.
+    /// The nonzero entries of `transition`, built on the first forecast (boxed: a chain sits
+    /// inside the settings' predictor enums, which stay small).
     #[serde(skip)]
-    sparse: Scratch<SparseRows>,
+    sparse: Scratch<Box<SparseRows>>,
 }
 
 /// The nonzero entries of a row-major square matrix, row by row (compressed sparse rows).
