@@ -79,60 +79,17 @@ impl Arx {
             return Err(setting("arx.order", 0, "the order must be at least 1"));
         }
         bounds.validate("arx")?;
-        let mut regressor: Vec<Vec<f64>> = Vec::with_capacity(series.len());
-        for (k, s) in series.iter().enumerate() {
-            if let Some(t) = s.iter().position(|v| !v.is_finite()) {
-                return Err(MpcError::Training {
-                    what: format!("arx: series[{k}][{t}]"),
-                    reason: format!("the value {} is not finite", s[t]),
-                });
-            }
-            regressor.push(match signal {
-                ArxSignal::Level => s.to_vec(),
-                ArxSignal::Increment => s.windows(2).map(|w| w[1] - w[0]).collect(),
-            });
-        }
+        let regressor = regressor_series("arx", signal, series)?;
         // Samples: (series, t) with the target r[t] and the regressors r[t-1], ..., r[t-order].
-        let samples: Vec<(usize, usize)> = regressor
-            .iter()
-            .enumerate()
-            .flat_map(|(k, r)| (order..r.len()).map(move |t| (k, t)))
-            .collect();
+        let (samples, a) = design("arx", &regressor, order, 1, "")?;
         let params = order + 1;
-        if samples.len() < params {
-            return Err(MpcError::Training {
-                what: "arx".to_owned(),
-                reason: format!(
-                    "{} samples for {params} parameters (order {order} and an intercept)",
-                    samples.len()
-                ),
-            });
-        }
-        let a = Mat::from_fn(samples.len(), params, |i, c| {
-            let (k, t) = samples[i];
-            if c == 0 { 1.0 } else { regressor[k][t - c] }
-        });
         let b = Mat::from_fn(samples.len(), 1, |i, _| {
             let (k, t) = samples[i];
             regressor[k][t]
         });
-        let qr = a.qr();
-        // Rank check on R's diagonal: a (near) zero pivot leaves a coefficient undetermined.
-        let r = qr.thin_R();
-        let pivots: Vec<f64> = (0..params).map(|i| r[(i, i)].abs()).collect();
-        let largest = pivots.iter().copied().fold(0.0, f64::max);
-        let x = qr.solve_lstsq(&b);
-        let singular = pivots.iter().any(|&d| d <= 1e-10 * largest);
+        let x = least_squares("arx", &a, &b)?;
         let intercept = x[(0, 0)];
         let coefficients: Vec<f64> = (1..params).map(|c| x[(c, 0)]).collect();
-        if singular || !intercept.is_finite() || coefficients.iter().any(|v| !v.is_finite()) {
-            return Err(MpcError::Training {
-                what: "arx".to_owned(),
-                reason: "the least-squares problem is singular: the regressors do not vary \
-                         enough to determine the coefficients (a constant series?)"
-                    .to_owned(),
-            });
-        }
         Ok(Self {
             signal,
             coefficients,
@@ -183,28 +140,120 @@ impl Arx {
     }
 }
 
+/// The series a model of `signal` regresses on (the levels, or their increments), each value
+/// checked finite.
+///
+/// # Errors
+/// [`MpcError::Training`] naming `{what}: series[k][t]` for a non-finite value.
+pub(crate) fn regressor_series(
+    what: &str,
+    signal: ArxSignal,
+    series: &[&[f64]],
+) -> Result<Vec<Vec<f64>>, MpcError> {
+    let mut regressor: Vec<Vec<f64>> = Vec::with_capacity(series.len());
+    for (k, s) in series.iter().enumerate() {
+        if let Some(t) = s.iter().position(|v| !v.is_finite()) {
+            return Err(MpcError::Training {
+                what: format!("{what}: series[{k}][{t}]"),
+                reason: format!("the value {} is not finite", s[t]),
+            });
+        }
+        regressor.push(match signal {
+            ArxSignal::Level => s.to_vec(),
+            ArxSignal::Increment => s.windows(2).map(|w| w[1] - w[0]).collect(),
+        });
+    }
+    Ok(regressor)
+}
+
+/// The samples `(k, t)` of a regression on `regressor` (every series `k`, every `t` with the
+/// `order` values `r[t-1], ..., r[t-order]` before it and `steps` targets `r[t..t+steps]` inside
+/// it) and their design matrix `[1, r[t-1], ..., r[t-order]]`, one row per sample.
+///
+/// # Errors
+/// [`MpcError::Training`] naming `what` for fewer samples than parameters (`context` ends the
+/// reason).
+pub(crate) fn design(
+    what: &str,
+    regressor: &[Vec<f64>],
+    order: usize,
+    steps: usize,
+    context: &str,
+) -> Result<(Vec<(usize, usize)>, Mat<f64>), MpcError> {
+    let samples: Vec<(usize, usize)> = regressor
+        .iter()
+        .enumerate()
+        .flat_map(|(k, r)| (order..(r.len() + 1).saturating_sub(steps)).map(move |t| (k, t)))
+        .collect();
+    let params = order + 1;
+    if samples.len() < params {
+        return Err(MpcError::Training {
+            what: what.to_owned(),
+            reason: format!(
+                "{} samples for {params} parameters (order {order} and an intercept){context}",
+                samples.len()
+            ),
+        });
+    }
+    let a = Mat::from_fn(samples.len(), params, |i, c| {
+        let (k, t) = samples[i];
+        if c == 0 { 1.0 } else { regressor[k][t - c] }
+    });
+    Ok((samples, a))
+}
+
+/// The least-squares solution of `a x = b` (one column of `x` per column of `b`) by faer's QR.
+///
+/// # Errors
+/// [`MpcError::Training`] naming `what` when the columns of `a` do not determine `x` (a (near)
+/// zero pivot of R, relative to the largest) or the solution is not finite.
+pub(crate) fn least_squares(what: &str, a: &Mat<f64>, b: &Mat<f64>) -> Result<Mat<f64>, MpcError> {
+    let params = a.ncols();
+    let qr = a.qr();
+    // Rank check on R's diagonal: a (near) zero pivot leaves a coefficient undetermined.
+    let r = qr.thin_R();
+    let pivots: Vec<f64> = (0..params).map(|i| r[(i, i)].abs()).collect();
+    let largest = pivots.iter().copied().fold(0.0, f64::max);
+    let x = qr.solve_lstsq(b);
+    let singular = pivots.iter().any(|&d| d <= 1e-10 * largest);
+    let finite = (0..x.nrows()).all(|i| (0..x.ncols()).all(|j| x[(i, j)].is_finite()));
+    if singular || !finite {
+        return Err(MpcError::Training {
+            what: what.to_owned(),
+            reason: "the least-squares problem is singular: the regressors do not vary \
+                     enough to determine the coefficients (a constant series?)"
+                .to_owned(),
+        });
+    }
+    Ok(x)
+}
+
+/// The window of the latest `order` regressor values of `recent` (levels or increments), oldest
+/// first, into `window`: missing history repeats the oldest known value (for increments: zero,
+/// the signal at rest before the run). Allocates only while `window` grows.
+pub(crate) fn fill_window(signal: ArxSignal, recent: &[f64], order: usize, window: &mut Vec<f64>) {
+    window.clear();
+    match signal {
+        ArxSignal::Level => window.extend_from_slice(recent),
+        ArxSignal::Increment => window.extend(recent.windows(2).map(|w| w[1] - w[0])),
+    }
+    let pad = match signal {
+        ArxSignal::Level => recent.last().copied().unwrap_or(0.0),
+        ArxSignal::Increment => 0.0,
+    };
+    let first = window.first().copied().unwrap_or(pad);
+    while window.len() < order {
+        window.insert(0, first);
+    }
+}
+
 impl Forecaster for Arx {
     fn forecast(&mut self, recent: &[f64], out: &mut [f64]) {
         let Some(&v0) = recent.last() else {
             return;
         };
-        let p = self.coefficients.len();
-        // The window of regressor values, oldest first; missing history repeats the oldest
-        // known value (for increments: zero, the signal at rest before the run).
         let window = &mut self.scratch.0;
-        window.clear();
-        match self.signal {
-            ArxSignal::Level => window.extend_from_slice(recent),
-            ArxSignal::Increment => window.extend(recent.windows(2).map(|w| w[1] - w[0])),
-        }
-        let pad = match self.signal {
-            ArxSignal::Level => v0,
-            ArxSignal::Increment => 0.0,
-        };
-        let first = window.first().copied().unwrap_or(pad);
-        while window.len() < p {
-            window.insert(0, first);
-        }
+        fill_window(self.signal, recent, self.coefficients.len(), window);
         let mut value = v0;
         for (i, o) in out.iter_mut().enumerate() {
             if i > 0 {

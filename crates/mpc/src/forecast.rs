@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::setting;
-use crate::{Arx, Channel, DecayTable, MarkovChain, MpcError, Predictor};
+use crate::{Arx, Channel, DecayTable, DirectArx, MarkovChain, MpcError, Predictor};
 
 /// Forecasts one scalar signal (a speed, a torque request) over the horizon.
 ///
@@ -384,6 +384,8 @@ pub enum PredictorSpec {
     Markov(MarkovChain),
     /// A fitted [`Arx`] model.
     Arx(Arx),
+    /// A fitted [`DirectArx`] model (one regression per step ahead).
+    DirectArx(DirectArx),
     /// [`Preview`]: the true future (an oracle).
     PerfectPreview,
 }
@@ -415,6 +417,10 @@ impl PredictorSpec {
                 model.validate()?;
                 Box::new(model.clone())
             }
+            Self::DirectArx(model) => {
+                model.validate()?;
+                Box::new(model.clone())
+            }
             Self::PerfectPreview => Box::new(Preview),
         })
     }
@@ -439,6 +445,7 @@ impl PredictorSpec {
             Self::DecayingAcceleration { .. } => "decaying-acceleration",
             Self::Markov(_) => "markov",
             Self::Arx(_) => "arx",
+            Self::DirectArx(_) => "direct-arx",
             Self::PerfectPreview => "perfect-preview",
         }
     }

@@ -15,6 +15,7 @@
 mod accuracy;
 mod arx;
 mod controller;
+mod direct;
 mod error;
 mod forecast;
 mod history;
@@ -32,6 +33,7 @@ pub use lifedrive_dp as dp;
 pub use accuracy::{ChannelReader, ForecastError, forecast_error};
 pub use arx::{Arx, ArxSignal};
 pub use controller::{Decision, Mpc, Verdict};
+pub use direct::DirectArx;
 pub use error::MpcError;
 pub use forecast::{
     Bounds, ChannelPredictor, ConstantAcceleration, DecayingAcceleration, ExpDecay, Forecaster,
