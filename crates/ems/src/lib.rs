@@ -48,7 +48,7 @@ pub use memory::{
     default_memory_budget_bytes, parse_bytes,
 };
 pub use mix::{Gap, MixPart, TripMix};
-pub use predicted::{StageForecastError, stage_forecast_error};
+pub use predicted::{StageForecastError, sample_increment_spread, stage_forecast_error};
 pub use result::{
     EmsResult, FlankDamages, ModeResult, PartResult, SolveTimes, StepRecord, StrategyKind,
     Undelivered,
@@ -59,8 +59,9 @@ pub use sensitivity::{
 };
 pub use settings::{
     AccumulatedSettings, BetaScaling, Conventions, DamageMeasure, EmsSettings, FlankAccounting,
-    MpcOptions, OnUnfollowable, PAPER_BETA_COUNT, Prediction, ShiftCost, SpeedPrediction,
-    StaticLimits, Weights, miner_name, paper_beta, paper_betas, static_name,
+    MpcOptions, OnUnfollowable, PAPER_BETA_COUNT, Prediction, ScenarioGap, ShiftCost,
+    SpeedPrediction, StageScenarios, StaticLimits, Weights, miner_name, paper_beta, paper_betas,
+    static_name,
 };
 pub use strategy::Strategy;
 pub use streaming::StepSink;
@@ -77,4 +78,4 @@ pub use trips::{
 pub use lifedrive_mpc::DecayTable;
 
 /// The speed forecasters of [`Prediction::Speed`] and their range, from `lifedrive-mpc`.
-pub use lifedrive_mpc::{Bounds, PredictorSpec};
+pub use lifedrive_mpc::{ArxSignal, Bounds, DirectArx, PredictorSpec};

@@ -6,8 +6,8 @@ use lifedrive_powertrain::{Vehicle, WheelRequest};
 
 use crate::EmsError;
 use crate::ems::Ems;
-use crate::settings::{Prediction, SpeedPrediction};
-use crate::tables::{HeldSpeed, Stage, StageBuilder, StageTables};
+use crate::settings::{Prediction, ScenarioGap, SpeedPrediction, StageScenarios};
+use crate::tables::{HeldSpeed, Stage, StageBuilder, StageTables, mark_pareto};
 
 /// Predicts the horizon's stages, tables included.
 ///
@@ -28,6 +28,22 @@ pub(crate) struct StagePredictor<'a> {
     values: Vec<f64>,
     /// What the predicted stages at the held speed share ([`StageBuilder::fill_held`]).
     held: HeldSpeed,
+    /// The expected-cost stages of [`Prediction::SampleSpeedScenarios`].
+    scenarios: Option<Scenarios>,
+}
+
+/// The scenarios of [`Prediction::SampleSpeedScenarios`] and their working memory.
+struct Scenarios {
+    /// The spread of each of the first stages' increment, m/s.
+    spread_m_s: Vec<f64>,
+    /// Gauss-Hermite points and weights.
+    nodes: &'static [(f64, f64)],
+    /// What a control takes in a scenario where it is infeasible.
+    gap: ScenarioGap,
+    /// One stage per scenario (reused).
+    stages: Vec<Stage>,
+    /// [`mark_pareto`]'s working memory.
+    pareto: Vec<(f64, f64, usize)>,
 }
 
 /// The predictor's kind (the decay table and speed mode are fields, so nothing is cloned per
@@ -62,6 +78,7 @@ impl<'a> StagePredictor<'a> {
         prediction: &Prediction,
     ) -> Result<Self, EmsError> {
         let mut forecaster = None;
+        let mut scenarios = None;
         let (mode, table, speed) = match prediction {
             Prediction::ExpDecay { table, speed } => (Mode::ExpDecay, table.clone(), *speed),
             Prediction::PerfectPreview => (
@@ -82,6 +99,27 @@ impl<'a> StagePredictor<'a> {
                 forecaster = Some(f);
                 (mode, DecayTable::paper(), SpeedPrediction::Hold)
             }
+            Prediction::SampleSpeedScenarios {
+                spec,
+                scenarios: plan,
+            } => {
+                plan.validate()?;
+                let f = spec.build()?;
+                let mode = if f.is_oracle() {
+                    Mode::PerfectPreview
+                } else {
+                    Mode::SampleSpeed
+                };
+                forecaster = Some(f);
+                scenarios = Some(Scenarios {
+                    spread_m_s: plan.spread_m_s.clone(),
+                    nodes: StageScenarios::nodes(plan.points)?,
+                    gap: plan.gap,
+                    stages: Vec::new(),
+                    pareto: Vec::new(),
+                });
+                (mode, DecayTable::paper(), SpeedPrediction::Hold)
+            }
         };
         Ok(Self {
             builder,
@@ -93,6 +131,7 @@ impl<'a> StagePredictor<'a> {
             recent: Vec::new(),
             values: Vec::new(),
             held: HeldSpeed::default(),
+            scenarios,
         })
     }
 
@@ -221,6 +260,7 @@ impl StagePredictor<'_> {
             forecaster,
             recent,
             values,
+            scenarios,
             ..
         } = self;
         let (Some(current), Some(forecaster)) = (known.last(), forecaster.as_mut()) else {
@@ -243,24 +283,209 @@ impl StagePredictor<'_> {
         forecaster.forecast(recent, values);
         let dt = current.dt_s;
         let mut previous: &Stage = first;
+        // An expected-cost stage's table is not that of its request: the next stage must not
+        // reuse it for an equal request.
+        let mut averaged = false;
         for (i, stage) in rest.iter_mut().enumerate() {
             let ahead = i + 1;
             let at = |k: usize| values.get(k).copied().unwrap_or(f64::NAN);
-            let (v, a) = if samples {
+            let (ends, (v, a)) = if samples {
                 let (v0, v1) = (at(ahead - 1).max(0.0), at(ahead).max(0.0));
-                (0.5 * (v0 + v1), (v1 - v0) / dt)
+                ((v0, v1), (0.5 * (v0 + v1), (v1 - v0) / dt))
             } else {
                 let v = at(ahead).max(0.0);
                 let a = (at(ahead + 1) - at(ahead - 1)) / (2.0 * dt);
-                (v, if v == 0.0 { a.max(0.0) } else { a })
+                ((v, v), (v, if v == 0.0 { a.max(0.0) } else { a }))
             };
             let request = vehicle.wheel_request(v, a, current.grade);
-            fill_predicted(builder, None, request, (v, current.grade), previous, stage);
+            match request {
+                Ok(r) if averaged && r == previous.request => {
+                    stage.speed_m_s = v;
+                    stage.grade = current.grade;
+                    if builder.fill(&r, dt, stage).is_err() {
+                        infeasible(stage);
+                    }
+                }
+                _ => fill_predicted(builder, None, request, (v, current.grade), previous, stage),
+            }
+            averaged = false;
+            if let Some(plan) = scenarios.as_mut()
+                && let Some(&spread) = plan.spread_m_s.get(i)
+                && samples
+                && spread > 0.0
+            {
+                expect_stage(builder, vehicle, plan, spread, ends, current.grade, stage);
+                averaged = true;
+            }
             stage.step = current.step + ahead;
             stage.time_s = current.time_s + ahead as f64 * dt;
             previous = stage;
         }
     }
+}
+
+/// Replaces `stage`'s table (built for the forecast, running from sample `v0` to `v1`) by the
+/// expected table over the scenarios of [`StageScenarios`]: the end sample moved by `z_k spread`,
+/// each control's energy, damage increments and fatigue term the weighted mean over the
+/// scenarios (where it is infeasible or has another EM1 torque, as [`ScenarioGap`] says; a
+/// control infeasible at the forecast stays so), the Pareto marks recomputed.
+fn expect_stage(
+    builder: &mut StageBuilder<'_>,
+    vehicle: &Vehicle,
+    plan: &mut Scenarios,
+    spread: f64,
+    (v0, v1): (f64, f64),
+    grade: f64,
+    stage: &mut Stage,
+) {
+    if !stage.entries.iter().any(|e| e.is_feasible()) {
+        return;
+    }
+    let dt = stage.dt_s;
+    let Scenarios {
+        nodes,
+        gap,
+        stages,
+        pareto,
+        ..
+    } = plan;
+    // The scenario closest to the forecast stands for it (z = 0 for an odd count).
+    let centre = nodes
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.0.abs().total_cmp(&b.1.0.abs()))
+        .map_or(0, |(k, _)| k);
+    if stages.len() < nodes.len() {
+        stages.resize_with(nodes.len(), Stage::default);
+    }
+    for (k, (&(z, _), s)) in nodes.iter().zip(stages.iter_mut()).enumerate() {
+        if k == centre {
+            continue;
+        }
+        let end = (v1 + z * spread).max(0.0);
+        let (v, a) = (0.5 * (v0 + end), (end - v0) / dt);
+        s.speed_m_s = v;
+        s.grade = grade;
+        let built = vehicle
+            .wheel_request(v, a, grade)
+            .map_err(EmsError::from)
+            .and_then(|r| builder.fill(&r, dt, s));
+        if built.is_err() {
+            infeasible(s);
+        }
+    }
+    let w_centre = nodes.get(centre).map_or(1.0, |n| n.1);
+    for (c, e) in stage.entries.iter_mut().enumerate() {
+        if !e.is_feasible() {
+            continue;
+        }
+        let values = |o: &crate::tables::Entry| {
+            [
+                o.energy_j,
+                o.fatigue_sq,
+                o.sun_damage,
+                o.pinion_damage,
+                o.sun_bending,
+                o.pinion_bending,
+            ]
+        };
+        let mut w_sum = w_centre;
+        let mut sum = values(e).map(|x| w_centre * x);
+        let mut lost = false;
+        for (k, (&(_, w), s)) in nodes.iter().zip(stages.iter()).enumerate() {
+            if k == centre {
+                continue;
+            }
+            let o = s
+                .entries
+                .get(c)
+                .filter(|o| o.is_feasible() && o.em1_torque_nm == e.em1_torque_nm);
+            let x = match (o, *gap) {
+                (Some(o), _) => values(o),
+                (None, ScenarioGap::Forecast) => values(e),
+                (None, ScenarioGap::Skip) => continue,
+                (None, ScenarioGap::Infeasible) => {
+                    lost = true;
+                    break;
+                }
+            };
+            w_sum += w;
+            for (acc, x) in sum.iter_mut().zip(x) {
+                *acc += w * x;
+            }
+        }
+        if lost {
+            *e = crate::tables::Entry::INFEASIBLE;
+            continue;
+        }
+        let [energy, fatigue, sun, pinion, sun_b, pinion_b] = sum.map(|x| x / w_sum);
+        e.energy_j = energy;
+        e.fatigue_sq = fatigue;
+        e.sun_damage = sun;
+        e.pinion_damage = pinion;
+        e.sun_bending = sun_b;
+        e.pinion_bending = pinion_b;
+        e.pareto = false;
+    }
+    // Controls: neutral, then n per gear.
+    let n = stage.entries.len().saturating_sub(1) / 2;
+    mark_pareto(&mut stage.entries, n, pareto);
+}
+
+/// The spread (root-mean-square) of the forecast error of the increment `v_i - v_{i-1}` of
+/// the sampled speeds `i = 1..=stages` steps ahead (`v_0` the measured sample), of `spec`
+/// replayed on `series` (sampled speeds, e.g. [`crate::trip_sample_speeds`] of the training
+/// trips) as the controller calls it: the [`StageScenarios::spread_m_s`] of a
+/// [`Prediction::SampleSpeedScenarios`].
+///
+/// # Errors
+/// [`EmsError::Mpc`] for a forecaster that does not build; [`EmsError::Setting`] naming
+/// `stages` for 0 or series too short to compare any forecast.
+pub fn sample_increment_spread(
+    spec: &lifedrive_mpc::PredictorSpec,
+    series: &[Vec<f64>],
+    stages: usize,
+) -> Result<Vec<f64>, EmsError> {
+    if stages == 0 {
+        return Err(crate::error::setting(
+            "stages",
+            0,
+            "at least one stage to estimate the spread of",
+        ));
+    }
+    let mut forecaster = spec.build()?;
+    let history = forecaster.history().max(1);
+    let mut out = vec![0.0; stages + 1];
+    let (mut sum, mut count) = (vec![0.0; stages], 0usize);
+    for samples in series {
+        // The measured sample `now`, its forecast compared with the samples after it.
+        for now in 0..samples.len().saturating_sub(stages) {
+            let recent = samples
+                .get((now + 1).saturating_sub(history)..=now)
+                .unwrap_or_default();
+            if forecaster.is_oracle() {
+                // The truth has no error.
+                count += 1;
+                continue;
+            }
+            forecaster.forecast(recent, &mut out);
+            let mut before = 0.0;
+            for (i, acc) in sum.iter_mut().enumerate() {
+                let error = out[i + 1].max(0.0) - samples[now + i + 1];
+                *acc += (error - before) * (error - before);
+                before = error;
+            }
+            count += 1;
+        }
+    }
+    if count == 0 {
+        return Err(crate::error::setting(
+            "stages",
+            stages,
+            "series longer than the stages, to compare a forecast",
+        ));
+    }
+    Ok(sum.iter().map(|s| (s / count as f64).sqrt()).collect())
 }
 
 /// The sampled speeds a measured stage runs between, m/s: its mean speed less and plus half its

@@ -578,6 +578,127 @@ pub enum Prediction {
     /// trained ones on the sampled speeds of trips that are not evaluated
     /// ([`crate::fit_speed_predictor`] on the training trips of [`crate::trip_sample_speeds`]).
     SampleSpeed(lifedrive_mpc::PredictorSpec),
+    /// [`Prediction::SampleSpeed`] whose first predicted stages are built for the expected
+    /// cost under the forecast's uncertainty rather than for the forecast alone: the stage's
+    /// table is the weighted mean, per control, of the tables of a few speed scenarios around
+    /// the forecast (the stage cost is nonlinear in the request, so the table of the mean
+    /// speed is not the mean of the tables). See [`StageScenarios`] for the scenarios and the
+    /// conventions.
+    SampleSpeedScenarios {
+        /// The sampled-speed forecaster (the scenarios' centre).
+        spec: lifedrive_mpc::PredictorSpec,
+        /// The scenarios of the first predicted stages.
+        scenarios: StageScenarios,
+    },
+}
+
+/// The speed scenarios of the first predicted stages of a
+/// [`Prediction::SampleSpeedScenarios`] horizon.
+///
+/// Predicted stage `i` (`1..=spread_m_s.len()`) runs from the forecast sample `v_{i-1}` (for
+/// `i = 1` the measured one) to `v_i`; scenario `k` moves its end sample to
+/// `max(0, v_i + z_k spread_m_s[i - 1])` with the start held, where `(z_k, w_k)` are the
+/// Gauss-Hermite points and weights of the standard normal (`points` of them), so the spread is
+/// that of the forecast error of the stage's increment `v_i - v_{i-1}` (for the first stage,
+/// exactly the error of the first predicted sample; estimate it on training trips with
+/// [`crate::sample_increment_spread`]). Conventions: a control infeasible at the forecast
+/// (the `z = 0` scenario, or the scenario closest to it) stays infeasible; a control
+/// feasible at the forecast takes, in a scenario where it is infeasible or has another EM1
+/// torque (the grid moves with the speed's torque limits), what [`ScenarioGap`] says;
+/// energy, damage increments and the fatigue term are averaged,
+/// the torques, limits and rotor energies are the forecast's, and the Pareto marks are
+/// recomputed on the means. Later stages are built from the forecast alone.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct StageScenarios {
+    /// The standard deviation of the forecast error of each of the first stages' increment,
+    /// m/s, the first predicted stage's first. Its length is the number of stages so built.
+    pub spread_m_s: Vec<f64>,
+    /// Gauss-Hermite points per stage: 1 (the forecast alone), 3 or 5. Default 3.
+    pub points: usize,
+    /// A scenario in which a control feasible at the forecast is not (default
+    /// [`ScenarioGap::Forecast`]).
+    pub gap: ScenarioGap,
+}
+
+/// What a control feasible at the forecast takes in a scenario of [`StageScenarios`] where it
+/// is infeasible (or its EM1 grid point has another torque).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum ScenarioGap {
+    /// The forecast's values stand in for that scenario (the default: the weights stay those
+    /// of the normal, and the controller re-plans that stage once its speed is measured).
+    #[default]
+    Forecast,
+    /// That scenario is left out and the other weights renormalised (a control that fails
+    /// at high demand looks as cheap as at low demand).
+    Skip,
+    /// The control is infeasible in the expected stage (a control must serve every scenario).
+    Infeasible,
+}
+
+impl Default for StageScenarios {
+    fn default() -> Self {
+        Self {
+            spread_m_s: Vec::new(),
+            points: 3,
+            gap: ScenarioGap::default(),
+        }
+    }
+}
+
+impl StageScenarios {
+    /// The Gauss-Hermite points `z_k` and weights `w_k` (summing to 1) of the standard
+    /// normal for `points` = 1, 3 or 5.
+    ///
+    /// # Errors
+    /// [`EmsError::Setting`] naming `scenarios.points` for another count.
+    pub fn nodes(points: usize) -> Result<&'static [(f64, f64)], EmsError> {
+        const ONE: [(f64, f64); 1] = [(0.0, 1.0)];
+        // sqrt(3); weights 1/6, 2/3, 1/6.
+        const THREE: [(f64, f64); 3] = [
+            (-1.732_050_807_568_877_2, 1.0 / 6.0),
+            (0.0, 2.0 / 3.0),
+            (1.732_050_807_568_877_2, 1.0 / 6.0),
+        ];
+        const FIVE: [(f64, f64); 5] = [
+            (-2.856_970_013_872_805_6, 0.011_257_411_327_720_69),
+            (-1.355_626_179_974_265_7, 0.222_075_922_005_612_6),
+            (0.0, 8.0 / 15.0),
+            (1.355_626_179_974_265_7, 0.222_075_922_005_612_6),
+            (2.856_970_013_872_805_6, 0.011_257_411_327_720_69),
+        ];
+        match points {
+            1 => Ok(&ONE),
+            3 => Ok(&THREE),
+            5 => Ok(&FIVE),
+            other => Err(setting(
+                "scenarios.points",
+                other,
+                "1, 3 or 5 Gauss-Hermite points",
+            )),
+        }
+    }
+
+    /// Checks the point count and that every spread is finite and not negative.
+    ///
+    /// # Errors
+    /// [`EmsError::Setting`] naming the field.
+    pub fn validate(&self) -> Result<(), EmsError> {
+        Self::nodes(self.points)?;
+        if let Some(i) = self
+            .spread_m_s
+            .iter()
+            .position(|s| !(s.is_finite() && *s >= 0.0))
+        {
+            return Err(setting(
+                format!("scenarios.spread_m_s[{i}]"),
+                self.spread_m_s[i],
+                "a finite spread >= 0 m/s",
+            ));
+        }
+        Ok(())
+    }
 }
 
 impl Default for Prediction {
@@ -665,6 +786,10 @@ impl MpcOptions {
             Prediction::Speed(spec) | Prediction::SampleSpeed(spec) => {
                 spec.build()?;
             }
+            Prediction::SampleSpeedScenarios { spec, scenarios } => {
+                spec.build()?;
+                scenarios.validate()?;
+            }
             _ => {}
         }
         Ok(())
@@ -689,6 +814,37 @@ mod tests {
             paper_beta(20).map_err(|e| e.to_string()).err().as_deref(),
             Some("`p` = 20 is invalid: expected an index of eq. (20) in 0..=19")
         );
+    }
+
+    #[test]
+    fn scenario_weights_sum_to_one_and_match_the_normal_moments() -> Result<(), EmsError> {
+        for points in [1, 3, 5] {
+            let nodes = StageScenarios::nodes(points)?;
+            assert_eq!(nodes.len(), points);
+            let moment = |k: i32| nodes.iter().map(|(z, w)| w * z.powi(k)).sum::<f64>();
+            assert!((moment(0) - 1.0).abs() < 1e-12, "{points}: {}", moment(0));
+            assert!(moment(1).abs() < 1e-12, "{points}");
+            if points > 1 {
+                // E z^2 = 1 and E z^4 = 3 of the standard normal (exact from 3 points on).
+                assert!((moment(2) - 1.0).abs() < 1e-12, "{points}: {}", moment(2));
+                assert!((moment(4) - 3.0).abs() < 1e-9, "{points}: {}", moment(4));
+            }
+        }
+        assert_eq!(
+            StageScenarios::nodes(2)
+                .map(|_| ())
+                .map_err(|e| e.to_string())
+                .err()
+                .as_deref(),
+            Some("`scenarios.points` = 2 is invalid: expected 1, 3 or 5 Gauss-Hermite points")
+        );
+        let bad = StageScenarios {
+            spread_m_s: vec![0.1, -1.0],
+            points: 3,
+            gap: ScenarioGap::Skip,
+        };
+        assert!(bad.validate().is_err());
+        Ok(())
     }
 
     #[test]

@@ -1050,7 +1050,7 @@ pub(crate) fn overload(
 /// it. Every control left out is dominated by a kept one (ties go to the lower index), so the
 /// stepwise optimum over the front is the optimum over all controls, for every `beta >= 0` and
 /// every state.
-fn mark_pareto(entries: &mut [Entry], n: usize, scratch: &mut Vec<(f64, f64, usize)>) {
+pub(crate) fn mark_pareto(entries: &mut [Entry], n: usize, scratch: &mut Vec<(f64, f64, usize)>) {
     if let Some(neutral) = entries.first_mut() {
         neutral.pareto = neutral.is_feasible();
     }
