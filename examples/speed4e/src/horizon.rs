@@ -49,7 +49,8 @@ pub(crate) struct Args {
     #[arg(long, value_enum, value_delimiter = ',', default_value = "exp-decay")]
     pub(crate) predictor: Vec<PredictorArg>,
     /// Every predictor (exp-decay, hold, perfect, constant- and decaying-acceleration, markov,
-    /// arx, markov-samples, arx-samples) instead of `--predictor`.
+    /// arx, markov-samples, arx-samples, direct-arx-samples, arx-samples-scenarios) instead of
+    /// `--predictor`.
     #[arg(long)]
     pub(crate) all_predictors: bool,
     /// Print a JSON array instead of a table.
@@ -65,7 +66,7 @@ pub(crate) struct Args {
 }
 
 /// Every predictor, in the order of the tables and figures.
-const ALL: [PredictorArg; 9] = [
+const ALL: [PredictorArg; 11] = [
     PredictorArg::ExpDecay,
     PredictorArg::Hold,
     PredictorArg::ConstantAcceleration,
@@ -74,6 +75,8 @@ const ALL: [PredictorArg; 9] = [
     PredictorArg::Arx,
     PredictorArg::MarkovSamples,
     PredictorArg::ArxSamples,
+    PredictorArg::DirectArxSamples,
+    PredictorArg::ArxSamplesScenarios,
     PredictorArg::Perfect,
 ];
 
@@ -463,6 +466,8 @@ fn color(p: PredictorArg) -> RGBColor {
         PredictorArg::Arx => RGBColor(31, 119, 180),
         PredictorArg::MarkovSamples => RGBColor(23, 190, 207),
         PredictorArg::ArxSamples => RGBColor(227, 119, 194),
+        PredictorArg::DirectArxSamples => RGBColor(140, 86, 75),
+        PredictorArg::ArxSamplesScenarios => RGBColor(188, 189, 34),
         PredictorArg::Perfect => RGBColor(0, 0, 0),
     }
 }

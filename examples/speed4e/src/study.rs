@@ -7,11 +7,12 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lifedrive_ems::{
-    BetaScaling, Bounds, Conventions, DecayTable, Ems, EmsError, EmsResult, EmsSettings,
-    FailureMode, FlankAccounting, MemoryPlan, MinerRule, MpcOptions, OnUnfollowable, PartResult,
-    Prediction, PredictorSpec, SpeedPrediction, StageTables, StaticConvention, StaticLimits,
-    StepRecord, StorageChoice, Strategy, TableStorage, TrainedSpeed, TripSet, Undelivered, Weights,
-    fit_speed_predictor, paper_beta, trip_sample_speeds, trip_speeds, trip_split,
+    ArxSignal, BetaScaling, Bounds, Conventions, DecayTable, DirectArx, Ems, EmsError, EmsResult,
+    EmsSettings, FailureMode, FlankAccounting, MemoryPlan, MinerRule, MpcOptions, OnUnfollowable,
+    PartResult, Prediction, PredictorSpec, ScenarioGap, SpeedPrediction, StageScenarios,
+    StageTables, StaticConvention, StaticLimits, StepRecord, StorageChoice, Strategy, TableStorage,
+    TrainedSpeed, TripSet, Undelivered, Weights, fit_speed_predictor, paper_beta,
+    sample_increment_spread, trip_sample_speeds, trip_speeds, trip_split,
 };
 use lifedrive_powertrain::{DriveCycle, LoadOptions, Speed4e, Vehicle};
 use serde::Serialize;
@@ -476,6 +477,22 @@ pub(crate) fn load_ems(
 /// (docs/results/horizon-study.md).
 const ARX_SAMPLES_ORDER: usize = 6;
 
+/// The lags of `direct-arx-samples`: those of `arx-samples`, so that the two differ only in
+/// iterating one one-step model or fitting one model per step ahead.
+const DIRECT_ARX_ORDER: usize = ARX_SAMPLES_ORDER;
+
+/// How many steps ahead `direct-arx-samples` is fitted for: the longest horizon of the study
+/// (`m_p = 30` forecasts 29 samples past the measured one); beyond it the forecast holds.
+const DIRECT_ARX_STEPS_AHEAD: usize = 30;
+
+/// The predicted stages of `arx-samples-scenarios` built for the expected cost (the first
+/// ones): chosen before any run; 2 stages, 5 points or a narrower spread were tried on the train
+/// trips and none beats `arx-samples` (docs/results/horizon-study.md).
+const SCENARIO_STAGES: usize = 1;
+
+/// The Gauss-Hermite points of each of them.
+const SCENARIO_POINTS: usize = 3;
+
 /// The predictor of the receding-horizon controller.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
 #[serde(rename_all = "kebab-case")]
@@ -502,6 +519,14 @@ pub(crate) enum PredictorArg {
     /// An AR(6) model of the sampled speeds' increments, each predicted stage the step between
     /// two predicted samples (fitted on the train trips).
     ArxSamples,
+    /// A direct multi-step regression of the sampled speeds: one least-squares model of the
+    /// speed change `h` steps ahead on the last 6 increments per step ahead (fitted on the
+    /// train trips), each predicted stage the step between two predicted samples.
+    DirectArxSamples,
+    /// `arx-samples` whose first predicted stage is the expected table over 3 speed scenarios
+    /// (Gauss-Hermite points of the train trips' forecast error spread) instead of the table of
+    /// the forecast.
+    ArxSamplesScenarios,
 }
 
 impl PredictorArg {
@@ -540,6 +565,34 @@ impl PredictorArg {
             Self::Arx => trained(TrainedSpeed::Arx)?,
             Self::MarkovSamples => sampled(TrainedSpeed::Markov)?,
             Self::ArxSamples => sampled(TrainedSpeed::ArxOrder(ARX_SAMPLES_ORDER))?,
+            Self::ArxSamplesScenarios => {
+                let dir = resolve(Path::new("cycles/real"));
+                let train = trip_sample_speeds(&dir, TripSet::Train)
+                    .with_context(|| format!("the train trips of {}", dir.display()))?;
+                let spec = fit_speed_predictor(TrainedSpeed::ArxOrder(ARX_SAMPLES_ORDER), &train)?;
+                let spread_m_s = sample_increment_spread(&spec, &train, SCENARIO_STAGES)?;
+                Prediction::SampleSpeedScenarios {
+                    spec,
+                    scenarios: StageScenarios {
+                        spread_m_s,
+                        points: SCENARIO_POINTS,
+                        gap: ScenarioGap::Forecast,
+                    },
+                }
+            }
+            Self::DirectArxSamples => {
+                let dir = resolve(Path::new("cycles/real"));
+                let train = trip_sample_speeds(&dir, TripSet::Train)
+                    .with_context(|| format!("the train trips of {}", dir.display()))?;
+                let series: Vec<&[f64]> = train.iter().map(Vec::as_slice).collect();
+                Prediction::SampleSpeed(PredictorSpec::DirectArx(DirectArx::fit(
+                    ArxSignal::Increment,
+                    DIRECT_ARX_ORDER,
+                    DIRECT_ARX_STEPS_AHEAD,
+                    bounds,
+                    &series,
+                )?))
+            }
         })
     }
 
@@ -555,6 +608,8 @@ impl PredictorArg {
             Self::Arx => "arx",
             Self::MarkovSamples => "markov-samples",
             Self::ArxSamples => "arx-samples",
+            Self::DirectArxSamples => "direct-arx-samples",
+            Self::ArxSamplesScenarios => "arx-samples-scenarios",
         }
     }
 }
