@@ -686,6 +686,95 @@ mod tests {
     }
 
     #[test]
+    fn an_expected_stage_is_the_weighted_mean_of_its_scenarios_tables() {
+        use crate::settings::{ScenarioGap, StageScenarios};
+        let ems = Ems::from_dir(
+            concat!(env!("CARGO_MANIFEST_DIR"), "/../../maps/speed4e"),
+            EmsSettings::default(),
+        )
+        .unwrap();
+        let v: Vec<f64> = (0..12).map(|k| 8.0 + 0.5 * f64::from(k)).collect();
+        let cycle = DriveCycle::from_samples("ramp", 1.0, v.clone(), vec![0.0; v.len()]).unwrap();
+        let tables = ems.stage_tables(&cycle).unwrap();
+        let stages = tables.stages();
+        let vehicle = ems.powertrain().vehicle();
+        // Hold the last sample: stage 1 runs from v(6) to v(6), its scenarios to v(6) +- z s.
+        let spec = PredictorSpec::Arx(
+            Arx::new(ArxSignal::Level, vec![1.0], 0.0, Bounds::default()).unwrap(),
+        );
+        let spread = 0.3;
+        let predict = |points: usize, spread: f64| {
+            let prediction = Prediction::SampleSpeedScenarios {
+                spec: spec.clone(),
+                scenarios: StageScenarios {
+                    spread_m_s: vec![spread],
+                    points,
+                    gap: ScenarioGap::Forecast,
+                },
+            };
+            let mut p = StagePredictor::new(ems.builder().unwrap(), vehicle, &prediction).unwrap();
+            let mut out = vec![Stage::default(); 3];
+            p.predict(5, &stages[5..=5], &mut out);
+            out
+        };
+        let plain = {
+            let mut p = StagePredictor::new(
+                ems.builder().unwrap(),
+                vehicle,
+                &Prediction::SampleSpeed(spec.clone()),
+            )
+            .unwrap();
+            let mut out = vec![Stage::default(); 3];
+            p.predict(5, &stages[5..=5], &mut out);
+            out
+        };
+        // One point, or no spread, is the forecast's table.
+        assert_eq!(predict(1, spread)[1].entries, plain[1].entries);
+        assert_eq!(predict(3, 0.0)[1].entries, plain[1].entries);
+        let expected = predict(3, spread);
+        // Stage 2 is built from the forecast alone, not reused from the averaged stage 1.
+        assert_eq!(expected[2].entries, plain[2].entries);
+        // Stage 1: by hand from the three scenarios' tables.
+        let v0 = end_samples(vehicle, &stages[5]).1;
+        let nodes = StageScenarios::nodes(3).unwrap();
+        let mut builder = ems.builder().unwrap();
+        let scenario: Vec<Stage> = nodes
+            .iter()
+            .map(|&(z, _)| {
+                let end = v0 + z * spread;
+                let r = vehicle
+                    .wheel_request(0.5 * (v0 + end), end - v0, 0.0)
+                    .unwrap();
+                let mut s = Stage::default();
+                builder.fill(&r, 1.0, &mut s).unwrap();
+                s
+            })
+            .collect();
+        let mut checked = 0;
+        for (c, e) in expected[1].entries.iter().enumerate() {
+            let all = scenario.iter().all(|s| {
+                s.entries[c].is_feasible() && s.entries[c].em1_torque_nm == e.em1_torque_nm
+            });
+            if !e.is_feasible() || !all {
+                continue;
+            }
+            let mean: f64 = nodes
+                .iter()
+                .zip(&scenario)
+                .map(|(&(_, w), s)| w * s.entries[c].energy_j)
+                .sum();
+            assert!(
+                (e.energy_j - mean).abs() <= 1e-9 * mean.abs(),
+                "{c}: {} vs {mean}",
+                e.energy_j
+            );
+            assert_ne!(e.energy_j, plain[1].entries[c].energy_j, "{c}");
+            checked += 1;
+        }
+        assert!(checked > 10, "{checked}");
+    }
+
+    #[test]
     fn a_right_sample_forecast_gives_the_true_requests_and_a_mean_speed_one_does_not() {
         // The samples are recovered from the stages and the stages formed from the samples.
         let samples = cubic_error(Prediction::SampleSpeed);
