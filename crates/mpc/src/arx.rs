@@ -166,6 +166,9 @@ pub(crate) fn regressor_series(
     Ok(regressor)
 }
 
+/// A sample of a regression: series `k`, time `t`.
+pub(crate) type Sample = (usize, usize);
+
 /// The samples `(k, t)` of a regression on `regressor` (every series `k`, every `t` with the
 /// `order` values `r[t-1], ..., r[t-order]` before it and `steps` targets `r[t..t+steps]` inside
 /// it) and their design matrix `[1, r[t-1], ..., r[t-order]]`, one row per sample.
@@ -179,8 +182,8 @@ pub(crate) fn design(
     order: usize,
     steps: usize,
     context: &str,
-) -> Result<(Vec<(usize, usize)>, Mat<f64>), MpcError> {
-    let samples: Vec<(usize, usize)> = regressor
+) -> Result<(Vec<Sample>, Mat<f64>), MpcError> {
+    let samples: Vec<Sample> = regressor
         .iter()
         .enumerate()
         .flat_map(|(k, r)| (order..(r.len() + 1).saturating_sub(steps)).map(move |t| (k, t)))
