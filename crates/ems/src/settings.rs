@@ -848,6 +848,30 @@ mod tests {
     }
 
     #[test]
+    fn expected_stage_predictions_come_from_ron() -> Result<(), Box<dyn std::error::Error>> {
+        let text = "(prediction_horizon: 5, prediction: SampleSpeedScenarios(spec: \
+                    DirectArx((signal: Increment, coefficients: [[0.5], [0.75]], \
+                    intercepts: [0.0, 0.0])), scenarios: (spread_m_s: [0.06], gap: Skip)))";
+        let options: MpcOptions = ron::from_str(text)?;
+        options.validate()?;
+        let Prediction::SampleSpeedScenarios { spec, scenarios } = &options.prediction else {
+            return Err(format!("{:?}", options.prediction).into());
+        };
+        assert_eq!(spec.name(), "direct-arx");
+        assert_eq!(
+            scenarios,
+            &StageScenarios {
+                spread_m_s: vec![0.06],
+                points: 3,
+                gap: ScenarioGap::Skip,
+            }
+        );
+        let bad: MpcOptions = ron::from_str(&text.replace("gap: Skip", "points: 4"))?;
+        assert!(bad.validate().is_err());
+        Ok(())
+    }
+
+    #[test]
     fn shift_cost_is_never_negative() {
         let s = ShiftCost::default();
         assert_eq!(s.cost_j(true, 10.0, 99.0), 0.0);
