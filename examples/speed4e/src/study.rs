@@ -473,8 +473,9 @@ pub(crate) fn load_ems(
     Ok(ems.with_powertrain(powertrain))
 }
 
-/// The order of `arx-samples`: the J gap on the test trips no longer falls beyond it
-/// (docs/results/horizon-study.md).
+/// The order of `arx-samples`, chosen on the train trips: their J gap at beta_14 is least at
+/// orders 4-6 and grows beyond 6, and at beta_1 most of its fall comes by 6
+/// (docs/results/horizon-study.md, "Choosing the AR order on the train trips").
 const ARX_SAMPLES_ORDER: usize = 6;
 
 /// The lags of `direct-arx-samples`: those of `arx-samples`, so that the two differ only in
