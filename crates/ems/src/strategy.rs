@@ -8,6 +8,9 @@ use crate::settings::{AccumulatedSettings, MpcOptions, Weights};
 use crate::tables::StageTables;
 
 /// A strategy, for [`Ems::run`].
+// A strategy is made once per run and moved a few times: boxing the MPC's options to shrink
+// the enum would only make it clumsier to build.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 #[non_exhaustive]
 pub enum Strategy {
