@@ -105,10 +105,12 @@ fn axis_pos(loc: &AxisLoc, coords: &[f64], x: f64) -> Option<(usize, f64)> {
                 return None;
             }
             // Truncation is floor for t >= 0, and within the tolerance below 0 it gives node 0
-            // with a tiny negative fraction that `snap` removes; signed conversions are single
-            // instructions on x86-64 (unsigned ones are not), and there is no libm call.
-            let i = t as i64;
-            Some(snap(i as usize, t - i as f64, loc.n))
+            // with a tiny negative fraction that `snap` removes. `t` is in range, so a
+            // conversion to `u32` gives the same node as any other; it is the one whose
+            // saturation x86-64 does without compares (max, min, convert), and there is no libm
+            // call.
+            let i = t as u32;
+            Some(snap(i as usize, t - f64::from(i), loc.n))
         }
         LocKind::CategoricalIota => {
             let i = x as i64;
@@ -162,11 +164,13 @@ pub(crate) fn locate(locs: &[AxisLoc], coords: &[f64], x: &[f64], cell: &mut Cel
     Located::Inside
 }
 
-/// A located cell with at most two off-node axes, kept in registers.
+/// A located cell with at most two off-node axes, kept in registers: two slots of a stride and a
+/// fraction, a slot with fraction 0 being unused. [`locate_small`] fills slot 0 first;
+/// [`UniformAxes`] gives slot `j` to axis `j` (no counting). Either way the interpolation is the
+/// same arithmetic on the same corners as [`interp`] over the off-node axes in axis order.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct SmallCell {
     base: usize,
-    m: usize,
     s0: usize,
     f0: f64,
     s1: usize,
@@ -183,7 +187,6 @@ pub(crate) fn locate_small(
 ) -> Result<SmallCell, Located> {
     let mut c = SmallCell {
         base: 0,
-        m: 0,
         s0: 0,
         f0: 0.0,
         s1: 0,
@@ -195,14 +198,13 @@ pub(crate) fn locate_small(
         };
         c.base += i * loc.stride;
         if f > 0.0 {
-            if c.m == 0 {
+            if c.f0 == 0.0 {
                 c.s0 = loc.stride;
                 c.f0 = f;
             } else {
                 c.s1 = loc.stride;
                 c.f1 = f;
             }
-            c.m += 1;
         }
     }
     Ok(c)
@@ -212,8 +214,18 @@ pub(crate) fn locate_small(
 /// ([`AnySmall`]) or, when every state axis is uniform, with the axes' parameters held in
 /// fixed-size arrays ([`UniformAxes`]), which saves the per-axis kind dispatch and loop.
 pub(crate) trait SmallLocator: Sync {
+    /// The number of state axes this locator is made for (0: any).
+    const AXES: usize = 0;
+
     /// As [`locate_small`].
     fn locate(&self, locs: &[AxisLoc], coords: &[f64], x: &[f64]) -> Result<SmallCell, Located>;
+
+    /// [`SmallLocator::locate`]'s cell if `x` is inside, `None` otherwise (outside or NaN, not
+    /// saying which): the block evaluation's fast path.
+    #[inline(always)]
+    fn locate_inside(&self, locs: &[AxisLoc], coords: &[f64], x: &[f64]) -> Option<SmallCell> {
+        self.locate(locs, coords, x).ok()
+    }
 }
 
 /// [`locate_small`] itself, for any mix of axis kinds.
@@ -254,39 +266,85 @@ impl<const D: usize> UniformAxes<D> {
 }
 
 impl<const D: usize> SmallLocator for UniformAxes<D> {
+    const AXES: usize = D;
+
     #[inline(always)]
     fn locate(&self, _locs: &[AxisLoc], _coords: &[f64], x: &[f64]) -> Result<SmallCell, Located> {
-        let mut c = SmallCell {
-            base: 0,
-            m: 0,
-            s0: 0,
-            f0: 0.0,
-            s1: 0,
-            f1: 0.0,
-        };
         let Some(x) = x.get(..D) else {
             return Err(Located::Outside(0));
         };
+        // Slot j is axis j's (D <= 2 where this is used): no count of off-node axes to keep.
+        let mut base = 0;
+        let mut s = [0; 2];
+        let mut f = [0.0; 2];
         for (j, &xj) in x.iter().enumerate() {
             let t = (xj - self.lo[j]) * self.inv_h[j];
             if !(t >= -TOL && t <= self.last_tol[j]) {
                 return Err(outside_or_nan(j, xj));
             }
-            let i = t as i64;
-            let (i, f) = snap(i as usize, t - i as f64, self.n[j]);
-            c.base += i * self.stride[j];
-            if f > 0.0 {
-                if c.m == 0 {
-                    c.s0 = self.stride[j];
-                    c.f0 = f;
-                } else {
-                    c.s1 = self.stride[j];
-                    c.f1 = f;
-                }
-                c.m += 1;
+            // As in `axis_pos`.
+            let i = t as u32;
+            let (i, fj) = snap(i as usize, t - f64::from(i), self.n[j]);
+            base += i * self.stride[j];
+            if let (Some(sj), Some(fs)) = (s.get_mut(j), f.get_mut(j)) {
+                *sj = self.stride[j];
+                *fs = fj;
             }
         }
-        Ok(c)
+        Ok(SmallCell {
+            base,
+            s0: s[0],
+            f0: f[0],
+            s1: s[1],
+            f1: f[1],
+        })
+    }
+
+    /// The same cell as [`UniformAxes::locate`]'s, computed axis-parallel: every axis's
+    /// position, range test and node first (lane-wise code that LLVM keeps in one SSE2
+    /// register for two axes), then one branch for all axes inside and one for all strictly
+    /// inside their cells (no snap).
+    #[inline(always)]
+    fn locate_inside(&self, _locs: &[AxisLoc], _coords: &[f64], x: &[f64]) -> Option<SmallCell> {
+        let x: &[f64; D] = x.get(..D)?.try_into().ok()?;
+        let t: [f64; D] = std::array::from_fn(|j| (x[j] - self.lo[j]) * self.inv_h[j]);
+        let mut inside = true;
+        for j in 0..D {
+            // `&`, not `&&`: no early exit.
+            inside &= (t[j] >= -TOL) & (t[j] <= self.last_tol[j]);
+        }
+        if !inside {
+            return None;
+        }
+        // As in `axis_pos`.
+        let i: [u32; D] = std::array::from_fn(|j| t[j] as u32);
+        let f: [f64; D] = std::array::from_fn(|j| t[j] - f64::from(i[j]));
+        let mut mid = true;
+        for fj in f {
+            mid &= (fj - 0.5).abs() < 0.5 - TOL;
+        }
+        let mut base = 0;
+        let mut s = [0; 2];
+        let mut fs = [0.0; 2];
+        for j in 0..D {
+            let (ij, fj) = if mid {
+                (i[j] as usize, f[j])
+            } else {
+                snap(i[j] as usize, f[j], self.n[j])
+            };
+            base += ij * self.stride[j];
+            if let (Some(sj), Some(fsj)) = (s.get_mut(j), fs.get_mut(j)) {
+                *sj = self.stride[j];
+                *fsj = fj;
+            }
+        }
+        Some(SmallCell {
+            base,
+            s0: s[0],
+            f0: fs[0],
+            s1: s[1],
+            f1: fs[1],
+        })
     }
 }
 
@@ -294,15 +352,21 @@ impl<const D: usize> SmallLocator for UniformAxes<D> {
 #[inline(always)]
 pub(crate) fn interp_small(v: &[f64], c: &SmallCell) -> f64 {
     let b = c.base;
-    match c.m {
-        0 => v[b],
-        1 => (1.0 - c.f0) * v[b] + c.f0 * v[b + c.s0],
-        _ => {
-            let g0 = 1.0 - c.f0;
-            let lo = g0 * v[b] + c.f0 * v[b + c.s0];
-            let hi = g0 * v[b + c.s1] + c.f0 * v[b + c.s0 + c.s1];
-            (1.0 - c.f1) * lo + c.f1 * hi
-        }
+    let lerp = |f: f64, a: f64, z: f64| (1.0 - f) * a + f * z;
+    if c.f1 > 0.0 {
+        let (lo, hi) = if c.f0 > 0.0 {
+            (
+                lerp(c.f0, v[b], v[b + c.s0]),
+                lerp(c.f0, v[b + c.s1], v[b + c.s0 + c.s1]),
+            )
+        } else {
+            (v[b], v[b + c.s1])
+        };
+        lerp(c.f1, lo, hi)
+    } else if c.f0 > 0.0 {
+        lerp(c.f0, v[b], v[b + c.s0])
+    } else {
+        v[b]
     }
 }
 
@@ -314,14 +378,20 @@ pub(crate) fn interp_small_pair(v: &[[f64; 2]], c: &SmallCell) -> [f64; 2] {
         let g = 1.0 - f;
         [g * a[0] + f * z[0], g * a[1] + f * z[1]]
     };
-    match c.m {
-        0 => v[b],
-        1 => lerp(c.f0, v[b], v[b + c.s0]),
-        _ => {
-            let lo = lerp(c.f0, v[b], v[b + c.s0]);
-            let hi = lerp(c.f0, v[b + c.s1], v[b + c.s0 + c.s1]);
-            lerp(c.f1, lo, hi)
-        }
+    if c.f1 > 0.0 {
+        let (lo, hi) = if c.f0 > 0.0 {
+            (
+                lerp(c.f0, v[b], v[b + c.s0]),
+                lerp(c.f0, v[b + c.s1], v[b + c.s0 + c.s1]),
+            )
+        } else {
+            (v[b], v[b + c.s1])
+        };
+        lerp(c.f1, lo, hi)
+    } else if c.f0 > 0.0 {
+        lerp(c.f0, v[b], v[b + c.s0])
+    } else {
+        v[b]
     }
 }
 
@@ -425,11 +495,19 @@ impl Cell {
 }
 
 impl SmallCell {
-    /// [`interp_finite`] over this cell.
+    /// [`interp_finite`] over this cell (its used slots, in order).
     pub(crate) fn interp_finite(&self, v: &[f64]) -> f64 {
-        let strides = [self.s0, self.s1];
-        let fracs = [self.f0, self.f1];
-        interp_finite(v, self.base, &strides[..self.m], &fracs[..self.m])
+        let mut strides = [0; 2];
+        let mut fracs = [0.0; 2];
+        let mut m = 0;
+        for (s, f) in [(self.s0, self.f0), (self.s1, self.f1)] {
+            if f > 0.0 {
+                strides[m] = s;
+                fracs[m] = f;
+                m += 1;
+            }
+        }
+        interp_finite(v, self.base, &strides[..m], &fracs[..m])
     }
 }
 

@@ -334,12 +334,33 @@ pub(crate) struct BoundaryNext<'a, N> {
 }
 
 impl<N: NextValue> NextValue for BoundaryNext<'_, N> {
+    const BLOCKS: bool = N::BLOCKS;
+
     #[inline(always)]
-    fn eval<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next {
+    fn eval_raw<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next {
         match self.line.value(self.v, xn[0]) {
             Err(()) => Next::Outside,
             Ok(Some(v)) => Next::Value(v, 0.0),
-            Ok(None) => self.inner.eval::<LS>(xn, cell),
+            Ok(None) => self.inner.eval_raw::<LS>(xn, cell),
+        }
+    }
+
+    #[inline(always)]
+    fn settles(&self, v: f64, l: f64) -> bool {
+        self.inner.settles(v, l)
+    }
+
+    #[inline(always)]
+    fn settle<const LS: bool>(&self, raw: Next, xn: &[f64], cell: &mut Cell) -> Next {
+        // Only the inner interpolation has a fallback; a line's own value is final.
+        match raw {
+            Next::Value(v, l)
+                if (v == f64::INFINITY || l == f64::INFINITY)
+                    && matches!(self.line.value(self.v, xn[0]), Ok(None)) =>
+            {
+                self.inner.settle::<LS>(raw, xn, cell)
+            }
+            raw => raw,
         }
     }
 

@@ -125,20 +125,18 @@ pub(crate) struct Scratch {
 }
 
 impl Scratch {
-    /// The scratch of states with `nx` axes, with [`Block`] buffers if `blocks`.
-    pub(crate) fn new(nx: usize, blocks: bool) -> Self {
+    /// The scratch of states with `nx` axes, with its [`Block`] buffers.
+    pub(crate) fn new(nx: usize) -> Self {
         Self {
             x: vec![0.0; nx],
             xn: vec![0.0; nx],
             cell: Cell::default(),
             nan: None,
-            block: if blocks {
-                Block {
-                    xn: vec![0.0; BLOCK * nx],
-                    costs: vec![0.0; BLOCK],
-                }
-            } else {
-                Block::default()
+            block: Block {
+                xn: vec![0.0; BLOCK * nx],
+                costs: vec![0.0; BLOCK],
+                vl: vec![[0.0; 2]; BLOCK],
+                ok: vec![false; BLOCK],
             },
         }
     }
@@ -147,18 +145,24 @@ impl Scratch {
     fn bytes(&self) -> usize {
         (self.x.len() + self.xn.len() + self.block.xn.len() + self.block.costs.len())
             * std::mem::size_of::<f64>()
+            + self.block.vl.len() * std::mem::size_of::<[f64; 2]>()
+            + self.block.ok.len()
             + std::mem::size_of::<Self>()
     }
 }
 
-/// Controls per [`Model::step_block`] call.
+/// Controls per [`Model::step_block`] call, and per block of the minimisation.
 pub(crate) const BLOCK: usize = 32;
 
-/// The next states and costs of one [`Model::step_block`] call.
+/// The next states, costs and next-stage values of one block of controls: one
+/// [`Model::step_block`] call, or as many [`Model::step`] calls.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Block {
     pub(crate) xn: Vec<f64>,
     pub(crate) costs: Vec<f64>,
+    /// The next stage's value and level at each next state, where `ok`.
+    pub(crate) vl: Vec<[f64; 2]>,
+    pub(crate) ok: Vec<bool>,
 }
 
 /// Cost-to-go, level-set and policy tables.
@@ -329,14 +333,12 @@ impl<M: Model> Solver<M> {
             },
         };
         let n_chunks = shape.nodes.div_ceil(problem.settings.chunk_nodes);
-        let chunks = (0..n_chunks)
-            .map(|_| Scratch::new(shape.nx, M::STEP_BLOCKS))
-            .collect();
+        let chunks = (0..n_chunks).map(|_| Scratch::new(shape.nx)).collect();
         let cap = match problem.settings.infeasibility {
             Infeasibility::Infinite => f64::INFINITY,
             Infeasibility::Finite { penalty } => penalty,
         };
-        let fwd = Scratch::new(shape.nx, M::STEP_BLOCKS);
+        let fwd = Scratch::new(shape.nx);
         let pairs = if problem.interleaves_levels() {
             vec![[0.0; 2]; shape.nodes]
         } else {
@@ -1152,7 +1154,13 @@ fn run_with<M: Model, R: StageRun<M>, N: NextValue>(
 }
 
 /// The cost-to-go (and level) at a next state.
+///
+/// `repr(u8)`: a plain tag byte, so that a block's values are told apart with one compare (the
+/// default layout would fold the tag into [`NanOutput`]'s).
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(u8)]
 pub(crate) enum Next {
+    #[default]
     Outside,
     Nan(NanOutput, f64),
     Value(f64, f64),
@@ -1160,10 +1168,66 @@ pub(crate) enum Next {
 
 /// How the next stage's cost-to-go is evaluated.
 pub(crate) trait NextValue: Sync {
-    fn eval<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next;
+    /// The evaluator has a straight-line [`NextValue::eval_raw_block`] worth calling on a block
+    /// of next states before the selection walks them.
+    const BLOCKS: bool = false;
+
+    /// The value and level at `xn`, before [`NextValue::settle`]; no side effect, so that it
+    /// may be evaluated for a control that turns out infeasible.
+    fn eval_raw<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next;
+
+    /// Completes [`NextValue::eval_raw`]: the finite-corner fallback of
+    /// [`InfiniteCorners::Renormalise`](crate::InfiniteCorners::Renormalise), counted in `cell`.
+    #[inline(always)]
+    fn settle<const LS: bool>(&self, raw: Next, _xn: &[f64], _cell: &mut Cell) -> Next {
+        raw
+    }
+
+    /// The value and level at `xn`.
+    #[inline(always)]
+    fn eval<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next {
+        let raw = self.eval_raw::<LS>(xn, cell);
+        self.settle::<LS>(raw, xn, cell)
+    }
+
+    /// Whether [`NextValue::settle`] may change the raw value `v` and level `l`.
+    #[inline(always)]
+    fn settles(&self, _v: f64, _l: f64) -> bool {
+        false
+    }
+
+    /// [`NextValue::eval_raw`] of each next state of `xs` (`nx` coordinates each): where it is
+    /// a [`Next::Value`], its value and level into `vl` and `true` into `ok`; elsewhere `false`
+    /// (the selection evaluates those few again, for what they are).
+    #[inline(always)]
+    fn eval_raw_block<const LS: bool>(
+        &self,
+        xs: &[f64],
+        nx: usize,
+        vl: &mut [[f64; 2]],
+        ok: &mut [bool],
+        cell: &mut Cell,
+    ) {
+        for ((xn, o), k) in xs.chunks_exact(nx).zip(vl).zip(ok) {
+            *k = put(self.eval_raw::<LS>(xn, cell), o);
+        }
+    }
+
     /// DPM's level-set lookup of a next state outside the grid: the level at `xn` clamped into
     /// the grid (exactly at `xn` on the final stage), and the cost-to-go there. Clamps `xn`.
     fn eval_clamped(&self, xn: &mut [f64], cell: &mut Cell) -> Option<(f64, f64)>;
+}
+
+/// Writes the value and level of `raw` into `vl` if it is a [`Next::Value`] (`true`).
+#[inline(always)]
+fn put(raw: Next, vl: &mut [f64; 2]) -> bool {
+    match raw {
+        Next::Value(v, l) => {
+            *vl = [v, l];
+            true
+        }
+        _ => false,
+    }
 }
 
 /// Clamps the continuous coordinates of `xn` into the stage's grid box; `false` if a
@@ -1208,6 +1272,83 @@ impl<'a, L> InterpNext<'a, L> {
         }
     }
 
+    /// The value and level at `xn` from the interleaved table (the level set's small grids).
+    #[inline(always)]
+    fn small_pair(&self, locator: &L, pairs: &[[f64; 2]], xn: &[f64]) -> Next
+    where
+        L: grid::SmallLocator,
+    {
+        match locator.locate(self.locs, self.coords, xn) {
+            Ok(c) => {
+                let [v, l] = grid::interp_small_pair(pairs, &c);
+                Next::Value(v, l)
+            }
+            Err(Located::Nan(j)) => Next::Nan(NanOutput::State(j), f64::NAN),
+            Err(_) => Next::Outside,
+        }
+    }
+
+    /// The value and level at `xn` on at most two continuous axes.
+    #[inline(always)]
+    fn small<const LS: bool>(&self, locator: &L, xn: &[f64]) -> Next
+    where
+        L: grid::SmallLocator,
+    {
+        match locator.locate(self.locs, self.coords, xn) {
+            Ok(c) => Next::Value(
+                grid::interp_small(self.v, &c),
+                self.level::<LS>(xn, |t| grid::interp_small(t, &c)),
+            ),
+            Err(Located::Nan(j)) => Next::Nan(NanOutput::State(j), f64::NAN),
+            Err(_) => Next::Outside,
+        }
+    }
+
+    /// The value and level at `xn` on any grid.
+    #[inline(always)]
+    fn general<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next {
+        match grid::locate(self.locs, self.coords, xn, cell) {
+            Located::Inside => Next::Value(
+                grid::interp(self.v, cell),
+                self.level::<LS>(xn, |t| grid::interp(t, cell)),
+            ),
+            Located::Outside(_) => Next::Outside,
+            Located::Nan(j) => Next::Nan(NanOutput::State(j), f64::NAN),
+        }
+    }
+
+    /// The finite-corner value and level at `xn` (located again, so that the common path keeps
+    /// its cell in registers), counted in `cell`.
+    #[cold]
+    #[inline(never)]
+    fn renormalised<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next
+    where
+        L: grid::SmallLocator,
+    {
+        let (v, l) = match &self.locator {
+            Some(locator) => {
+                let Ok(c) = locator.locate(self.locs, self.coords, xn) else {
+                    return Next::Outside;
+                };
+                (
+                    c.interp_finite(self.v),
+                    self.level::<LS>(xn, |t| c.interp_finite(t)),
+                )
+            }
+            None => {
+                if grid::locate(self.locs, self.coords, xn, cell) != Located::Inside {
+                    return Next::Outside;
+                }
+                (
+                    cell.interp_finite(self.v),
+                    self.level::<LS>(xn, |t| cell.interp_finite(t)),
+                )
+            }
+        };
+        cell.renormalised += 1;
+        Next::Value(v, l)
+    }
+
     #[inline(always)]
     fn level<const LS: bool>(&self, xn: &[f64], interp: impl FnOnce(&[f64]) -> f64) -> f64 {
         if !LS {
@@ -1221,46 +1362,81 @@ impl<'a, L> InterpNext<'a, L> {
 }
 
 impl<L: grid::SmallLocator> NextValue for InterpNext<'_, L> {
+    const BLOCKS: bool = true;
+
     #[inline(always)]
-    fn eval<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next {
-        if let Some(locator) = &self.locator {
-            return match locator.locate(self.locs, self.coords, xn) {
-                Ok(c) => {
-                    let (mut v, mut l) = match self.pairs {
-                        Some(pairs) if LS => {
-                            let [v, l] = grid::interp_small_pair(pairs, &c);
-                            (v, l)
-                        }
-                        _ => (
-                            grid::interp_small(self.v, &c),
-                            self.level::<LS>(xn, |t| grid::interp_small(t, &c)),
-                        ),
-                    };
-                    // The rare path: only queries touching an infeasible corner get here.
-                    if self.renormalise && (v == f64::INFINITY || l == f64::INFINITY) {
-                        v = c.interp_finite(self.v);
-                        l = self.level::<LS>(xn, |t| c.interp_finite(t));
-                        cell.renormalised += 1;
-                    }
-                    Next::Value(v, l)
-                }
-                Err(Located::Nan(j)) => Next::Nan(NanOutput::State(j), f64::NAN),
-                Err(_) => Next::Outside,
-            };
+    fn eval_raw<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next {
+        match &self.locator {
+            Some(locator) => match (self.pairs, LS) {
+                (Some(pairs), true) => self.small_pair(locator, pairs, xn),
+                _ => self.small::<LS>(locator, xn),
+            },
+            None => self.general::<LS>(xn, cell),
         }
-        match grid::locate(self.locs, self.coords, xn, cell) {
-            Located::Inside => {
-                let mut v = grid::interp(self.v, cell);
-                let mut l = self.level::<LS>(xn, |t| grid::interp(t, cell));
-                if self.renormalise && (v == f64::INFINITY || l == f64::INFINITY) {
-                    v = cell.interp_finite(self.v);
-                    l = self.level::<LS>(xn, |t| cell.interp_finite(t));
-                    cell.renormalised += 1;
-                }
-                Next::Value(v, l)
+    }
+
+    #[inline(always)]
+    fn settle<const LS: bool>(&self, raw: Next, xn: &[f64], cell: &mut Cell) -> Next {
+        match raw {
+            // The rare path: only queries touching an infeasible corner get there.
+            Next::Value(v, l) if self.renormalise && (v == f64::INFINITY || l == f64::INFINITY) => {
+                self.renormalised::<LS>(xn, cell)
             }
-            Located::Outside(_) => Next::Outside,
-            Located::Nan(j) => Next::Nan(NanOutput::State(j), f64::NAN),
+            raw => raw,
+        }
+    }
+
+    #[inline(always)]
+    fn settles(&self, v: f64, l: f64) -> bool {
+        self.renormalise && (v == f64::INFINITY || l == f64::INFINITY)
+    }
+
+    #[inline(always)]
+    fn eval_raw_block<const LS: bool>(
+        &self,
+        xs: &[f64],
+        nx: usize,
+        vl: &mut [[f64; 2]],
+        ok: &mut [bool],
+        cell: &mut Cell,
+    ) {
+        // The evaluator's kind is resolved once per block, so that each loop is straight, and
+        // a locator of a fixed number of axes walks states of that many coordinates.
+        let states = |vl, ok| xs.chunks_exact(nx).zip(vl).zip(ok);
+        match &self.locator {
+            Some(locator) => match (self.pairs, LS) {
+                (Some(pairs), true) => {
+                    let pair = |xn: &[f64], o: &mut [f64; 2], k: &mut bool| match locator
+                        .locate_inside(self.locs, self.coords, xn)
+                    {
+                        Some(c) => {
+                            *o = grid::interp_small_pair(pairs, &c);
+                            *k = true;
+                        }
+                        None => *k = false,
+                    };
+                    if L::AXES > 0 && L::AXES == nx {
+                        // States of a fixed number of coordinates.
+                        for ((xn, o), k) in xs.chunks_exact(L::AXES).zip(vl).zip(ok) {
+                            pair(xn, o, k);
+                        }
+                    } else {
+                        for ((xn, o), k) in states(vl, ok) {
+                            pair(xn, o, k);
+                        }
+                    }
+                }
+                _ => {
+                    for ((xn, o), k) in states(vl, ok) {
+                        *k = put(self.small::<LS>(locator, xn), o);
+                    }
+                }
+            },
+            None => {
+                for ((xn, o), k) in states(vl, ok) {
+                    *k = put(self.general::<LS>(xn, cell), o);
+                }
+            }
         }
     }
 
@@ -1291,7 +1467,7 @@ pub(crate) struct TerminalNext<'a> {
 
 impl NextValue for TerminalNext<'_> {
     #[inline(always)]
-    fn eval<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next {
+    fn eval_raw<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next {
         match grid::locate(self.locs, self.coords, xn, cell) {
             Located::Inside => {
                 let f = self.terminal.terminal_cost(xn);
@@ -1366,8 +1542,81 @@ fn minimise<M: Model, N: NextValue, const LS: bool, const DPM: bool>(
     let dpm = LS && DPM;
     let mut sel = Selection::new(if LS && !dpm { f64::INFINITY } else { env.cap });
     let nu = env.nu;
-    if M::STEP_BLOCKS {
-        let nx = x.len();
+    let nx = x.len();
+    if N::BLOCKS && nx > 0 {
+        // Three passes per block of controls, each a short loop with few live values: the
+        // model's next states and costs, the next stage's values there, then the selection in
+        // control order (so the first NaN and every tie are as with one pass per control).
+        let Block {
+            xn: xs,
+            costs,
+            vl,
+            ok,
+        } = block;
+        let all = nu > 0 && env.feasible.len() == env.data.len();
+        for (b, controls) in env.feasible.chunks(BLOCK).enumerate() {
+            let n = controls.len();
+            let (Some(xs), Some(costs), Some(vl), Some(ok)) = (
+                xs.get_mut(..n * nx),
+                costs.get_mut(..n),
+                vl.get_mut(..n),
+                ok.get_mut(..n),
+            ) else {
+                break;
+            };
+            if M::STEP_BLOCKS {
+                let controls_block = ControlBlock::of_stage(controls, env.u, nu, env.data);
+                env.model
+                    .step_block(env.stage, x, env.input, &controls_block, xs, costs);
+            } else if all {
+                // Every control is feasible (the list is sorted and distinct, so it is 0..n):
+                // walk the controls and their data in step, with no index checks.
+                let first = b * BLOCK;
+                let us = env.u.get(first * nu..).unwrap_or_default().chunks_exact(nu);
+                let data = env.data.get(first..).unwrap_or_default();
+                for (((u, d), xn), cost) in us
+                    .zip(data)
+                    .zip(xs.chunks_exact_mut(nx))
+                    .zip(costs.iter_mut())
+                {
+                    *cost = env
+                        .model
+                        .step(env.stage, x, u, env.input, d, xn)
+                        .unwrap_or(f64::INFINITY);
+                }
+            } else {
+                for ((&c, xn), cost) in controls
+                    .iter()
+                    .zip(xs.chunks_exact_mut(nx))
+                    .zip(costs.iter_mut())
+                {
+                    let ci = c as usize;
+                    let u = &env.u[ci * nu..ci * nu + nu];
+                    *cost = env
+                        .model
+                        .step(env.stage, x, u, env.input, &env.data[ci], xn)
+                        .unwrap_or(f64::INFINITY);
+                }
+            }
+            next.eval_raw_block::<LS>(xs, nx, vl, ok, cell);
+            for ((((&c, &cost), &vl), &ok), xn) in controls
+                .iter()
+                .zip(costs.iter())
+                .zip(vl.iter())
+                .zip(ok.iter())
+                .zip(xs.chunks_exact_mut(nx))
+            {
+                if ok {
+                    sel.consider_value::<M, N, LS>(
+                        env, next, c, cost, vl, xn, cell, nan, node, dpm,
+                    );
+                } else {
+                    // Outside the grid or NaN: evaluated again, for which.
+                    sel.consider::<M, N, LS>(env, next, c, Some(cost), xn, cell, nan, node, dpm);
+                }
+            }
+        }
+    } else if M::STEP_BLOCKS {
         for controls in env.feasible.chunks(BLOCK) {
             let n = controls.len();
             let (Some(xs), Some(costs)) = (block.xn.get_mut(..n * nx), block.costs.get_mut(..n))
@@ -1450,13 +1699,59 @@ impl Selection {
         node: usize,
         dpm: bool,
     ) {
-        let ci = c as usize;
-        let cost = match cost {
+        let Some(cost) = self.feasible_cost(env, c, cost, nan, node, dpm) else {
+            return;
+        };
+        let value = next.eval::<LS>(xn, cell);
+        self.take::<M, N, LS>(env, next, c, cost, value, xn, cell, nan, node, dpm);
+    }
+
+    /// As [`Selection::consider`], with the next stage's raw value and level at `xn` already
+    /// found ([`NextValue::eval_raw_block`]).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn consider_value<M: Model, N: NextValue, const LS: bool>(
+        &mut self,
+        env: &StageEnv<'_, M>,
+        next: &N,
+        c: u32,
+        cost: f64,
+        [v, l]: [f64; 2],
+        xn: &mut [f64],
+        cell: &mut Cell,
+        nan: &mut Option<NanInfo>,
+        node: usize,
+        dpm: bool,
+    ) {
+        let Some(cost) = self.feasible_cost(env, c, Some(cost), nan, node, dpm) else {
+            return;
+        };
+        if next.settles(v, l) {
+            let value = next.settle::<LS>(Next::Value(v, l), xn, cell);
+            self.take::<M, N, LS>(env, next, c, cost, value, xn, cell, nan, node, dpm);
+        } else {
+            self.take_value::<LS>(env.cap, c, cost, v, l, dpm);
+        }
+    }
+
+    /// The stage cost of control `c` if it is feasible; records a NaN, and DPM's level of a
+    /// model-infeasible control, otherwise.
+    #[inline(always)]
+    fn feasible_cost<M: Model>(
+        &mut self,
+        env: &StageEnv<'_, M>,
+        c: u32,
+        cost: Option<f64>,
+        nan: &mut Option<NanInfo>,
+        node: usize,
+        dpm: bool,
+    ) -> Option<f64> {
+        match cost {
             Some(cost) if is_bad(cost) => {
-                record_nan(nan, node, ci, NanOutput::Cost, cost);
-                return;
+                record_nan(nan, node, c as usize, NanOutput::Cost, cost);
+                None
             }
-            Some(cost) if cost < f64::INFINITY => cost,
+            Some(cost) if cost < f64::INFINITY => Some(cost),
             _ => {
                 // DPM: a model-infeasible control has the level MyInf.
                 if dpm && env.cap < self.min_l {
@@ -1464,10 +1759,29 @@ impl Selection {
                     self.arg_l = c;
                     self.val_l = env.cap;
                 }
-                return;
+                None
             }
-        };
-        let (vn, ln) = match next.eval::<LS>(xn, cell) {
+        }
+    }
+
+    /// Control `c` of feasible stage cost `cost`, whose next state `xn` has `value`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn take<M: Model, N: NextValue, const LS: bool>(
+        &mut self,
+        env: &StageEnv<'_, M>,
+        next: &N,
+        c: u32,
+        cost: f64,
+        value: Next,
+        xn: &mut [f64],
+        cell: &mut Cell,
+        nan: &mut Option<NanInfo>,
+        node: usize,
+        dpm: bool,
+    ) {
+        let ci = c as usize;
+        let (vn, ln) = match value {
             Next::Value(v, l) => (v, l),
             Next::Outside => {
                 // DPM: infeasible for the cost, but its level is looked up clamped.
@@ -1490,10 +1804,25 @@ impl Selection {
                 return;
             }
         };
+        self.take_value::<LS>(env.cap, c, cost, vn, ln, dpm);
+    }
+
+    /// Control `c` of feasible stage cost `cost`, whose next state has the value `vn` and the
+    /// level `ln`.
+    #[inline(always)]
+    fn take_value<const LS: bool>(
+        &mut self,
+        cap: f64,
+        c: u32,
+        cost: f64,
+        vn: f64,
+        ln: f64,
+        dpm: bool,
+    ) {
         let total = cost + vn;
         if dpm {
             // DPM: the minimum over all controls of Q cut at MyInf, first minimum on ties.
-            let q = total.min(env.cap);
+            let q = total.min(cap);
             if q < self.best {
                 self.best = q;
                 self.arg = c;
@@ -1504,21 +1833,30 @@ impl Selection {
                 self.val_l = total;
             }
         } else if LS {
-            if total == f64::INFINITY {
-                return;
-            }
-            if ln <= 0.0 && total < self.best {
+            // A cheaper control that keeps the target reachable: branch-free (the two tests
+            // disagree often); one closer to the target than any before: rare.
+            if total < self.best && ln <= 0.0 {
                 self.best = total;
                 self.arg = c;
             }
             if ln < self.min_l {
-                self.min_l = ln;
-                self.arg_l = c;
-                self.val_l = total;
+                self.approach(total, ln, c);
             }
         } else if total < self.best {
             self.best = total;
             self.arg = c;
+        }
+    }
+
+    /// The level set's update for a control closer to the target than any before (if its cost
+    /// is finite). Out of line, so that the common case of [`Selection::take`] stays short.
+    #[cold]
+    #[inline(never)]
+    fn approach(&mut self, total: f64, ln: f64, c: u32) {
+        if total < f64::INFINITY {
+            self.min_l = ln;
+            self.arg_l = c;
+            self.val_l = total;
         }
     }
 
