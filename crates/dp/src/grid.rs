@@ -221,10 +221,24 @@ pub(crate) trait SmallLocator: Sync {
     fn locate(&self, locs: &[AxisLoc], coords: &[f64], x: &[f64]) -> Result<SmallCell, Located>;
 
     /// [`SmallLocator::locate`]'s cell if `x` is inside, `None` otherwise (outside or NaN, not
-    /// saying which): the block evaluation's fast path.
+    /// saying which).
     #[inline(always)]
     fn locate_inside(&self, locs: &[AxisLoc], coords: &[f64], x: &[f64]) -> Option<SmallCell> {
         self.locate(locs, coords, x).ok()
+    }
+
+    /// [`interp_small_pair`] at `x` if `x` is inside, `None` otherwise: the block evaluation's
+    /// fast path.
+    #[inline(always)]
+    fn interp_pair_inside(
+        &self,
+        locs: &[AxisLoc],
+        coords: &[f64],
+        pairs: &[[f64; 2]],
+        x: &[f64],
+    ) -> Option<[f64; 2]> {
+        self.locate_inside(locs, coords, x)
+            .map(|c| interp_small_pair(pairs, &c))
     }
 }
 
@@ -250,9 +264,13 @@ pub(crate) struct UniformAxes<const D: usize> {
 }
 
 impl<const D: usize> UniformAxes<D> {
-    /// The axes of `locs` if there are exactly `D`, all uniform.
+    /// The axes of `locs` if there are exactly `D`, all uniform, the first of stride 1 (as
+    /// every stage's first axis is).
     pub(crate) fn of(locs: &[AxisLoc]) -> Option<Self> {
-        if locs.len() != D || locs.iter().any(|l| l.kind != LocKind::Uniform) {
+        if locs.len() != D
+            || locs.iter().any(|l| l.kind != LocKind::Uniform)
+            || locs.first().is_some_and(|l| l.stride != 1)
+        {
             return None;
         }
         Some(Self {
@@ -300,14 +318,26 @@ impl<const D: usize> SmallLocator for UniformAxes<D> {
         })
     }
 
-    /// The same cell as [`UniformAxes::locate`]'s, computed axis-parallel: every axis's
-    /// position, range test and node first (lane-wise code that LLVM keeps in one SSE2
-    /// register for two axes), then one branch for all axes inside and one for all strictly
-    /// inside their cells (no snap).
+    /// Where every axis is strictly inside a cell (the common case), computed axis-parallel
+    /// (lane-wise code that LLVM keeps in one SSE2 register for two axes) with one branch for
+    /// all axes inside the grid and one for all strictly inside their cells, the node found by
+    /// rounding (no conversion, hence no saturation tests), the corners read as two pairs of
+    /// neighbours `[b, b + 1]` and `[b + s1, b + s1 + 1]` (axis 0 has stride 1) from one
+    /// checked window, and interpolated with no test of the fractions. Elsewhere (a fraction within
+    /// [`TOL`] of a node: the snap) it is [`UniformAxes::locate`]'s path. Either way the same
+    /// arithmetic as [`interp_small_pair`] after [`UniformAxes::locate`], bit for bit.
     #[inline(always)]
-    fn locate_inside(&self, _locs: &[AxisLoc], _coords: &[f64], x: &[f64]) -> Option<SmallCell> {
-        let x: &[f64; D] = x.get(..D)?.try_into().ok()?;
-        let t: [f64; D] = std::array::from_fn(|j| (x[j] - self.lo[j]) * self.inv_h[j]);
+    fn interp_pair_inside(
+        &self,
+        locs: &[AxisLoc],
+        coords: &[f64],
+        pairs: &[[f64; 2]],
+        x: &[f64],
+    ) -> Option<[f64; 2]> {
+        /// `1.5 · 2^52`: `t + ROUND` is `ROUND + round(t)` exactly for `|t| < 2^51`.
+        const ROUND: f64 = 6_755_399_441_055_744.0;
+        let xs: &[f64; D] = x.get(..D)?.try_into().ok()?;
+        let t: [f64; D] = std::array::from_fn(|j| (xs[j] - self.lo[j]) * self.inv_h[j]);
         let mut inside = true;
         for j in 0..D {
             // `&`, not `&&`: no early exit.
@@ -316,35 +346,48 @@ impl<const D: usize> SmallLocator for UniformAxes<D> {
         if !inside {
             return None;
         }
-        // As in `axis_pos`.
-        let i: [u32; D] = std::array::from_fn(|j| t[j] as u32);
-        let f: [f64; D] = std::array::from_fn(|j| t[j] - f64::from(i[j]));
+        // floor(t), exactly: the nearest integer, less one where it lies above.
+        let y: [f64; D] = std::array::from_fn(|j| t[j] + ROUND);
+        let r: [f64; D] = std::array::from_fn(|j| y[j] - ROUND);
+        let down: [bool; D] = std::array::from_fn(|j| r[j] > t[j]);
+        let f: [f64; D] = std::array::from_fn(|j| t[j] - if down[j] { r[j] - 1.0 } else { r[j] });
         let mut mid = true;
         for fj in f {
             mid &= (fj - 0.5).abs() < 0.5 - TOL;
         }
-        let mut base = 0;
-        let mut s = [0; 2];
-        let mut fs = [0.0; 2];
-        for j in 0..D {
-            let (ij, fj) = if mid {
-                (i[j] as usize, f[j])
-            } else {
-                snap(i[j] as usize, f[j], self.n[j])
-            };
-            base += ij * self.stride[j];
-            if let (Some(sj), Some(fsj)) = (s.get_mut(j), fs.get_mut(j)) {
-                *sj = self.stride[j];
-                *fsj = fj;
-            }
+        if !mid {
+            return self
+                .locate(locs, coords, x)
+                .ok()
+                .map(|c| interp_small_pair(pairs, &c));
         }
-        Some(SmallCell {
-            base,
-            s0: s[0],
-            f0: fs[0],
-            s1: s[1],
-            f1: fs[1],
-        })
+        // Strictly inside a cell: t > TOL, so floor(t) is the truncation `locate` takes, and
+        // `f` the same fraction.
+        let i: [usize; D] = std::array::from_fn(|j| {
+            (y[j].to_bits().wrapping_sub(ROUND.to_bits()) as usize)
+                .wrapping_sub(usize::from(down[j]))
+        });
+        let lerp = |f: f64, a: [f64; 2], z: [f64; 2]| {
+            let g = 1.0 - f;
+            [g * a[0] + f * z[0], g * a[1] + f * z[1]]
+        };
+        match (i.as_slice(), f.as_slice(), self.stride.as_slice()) {
+            (&[i0], &[f0], _) => {
+                let [a, z] = pairs.get(i0..)?.first_chunk::<2>()?;
+                Some(lerp(f0, *a, *z))
+            }
+            (&[i0, i1], &[f0, f1], &[_, s1]) => {
+                // One window of `s1 + 2` nodes holds the four corners: its first two and its
+                // last two.
+                let w = pairs.get(i0 + i1 * s1..)?.get(..s1 + 2)?;
+                let ([a0, z0], [a1, z1]) = (w.first_chunk::<2>()?, w.last_chunk::<2>()?);
+                Some(lerp(f1, lerp(f0, *a0, *z0), lerp(f0, *a1, *z1)))
+            }
+            _ => self
+                .locate(locs, coords, x)
+                .ok()
+                .map(|c| interp_small_pair(pairs, &c)),
+        }
     }
 }
 

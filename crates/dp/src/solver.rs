@@ -135,7 +135,7 @@ impl Scratch {
             block: Block {
                 xn: vec![0.0; BLOCK * nx],
                 costs: vec![0.0; BLOCK],
-                vl: vec![[0.0; 2]; BLOCK],
+                ql: vec![[0.0; 2]; BLOCK],
                 ok: vec![false; BLOCK],
             },
         }
@@ -145,7 +145,7 @@ impl Scratch {
     fn bytes(&self) -> usize {
         (self.x.len() + self.xn.len() + self.block.xn.len() + self.block.costs.len())
             * std::mem::size_of::<f64>()
-            + self.block.vl.len() * std::mem::size_of::<[f64; 2]>()
+            + self.block.ql.len() * std::mem::size_of::<[f64; 2]>()
             + self.block.ok.len()
             + std::mem::size_of::<Self>()
     }
@@ -160,8 +160,8 @@ pub(crate) const BLOCK: usize = 32;
 pub(crate) struct Block {
     pub(crate) xn: Vec<f64>,
     pub(crate) costs: Vec<f64>,
-    /// The next stage's value and level at each next state, where `ok`.
-    pub(crate) vl: Vec<[f64; 2]>,
+    /// Each control's total (stage cost plus next value) and next level, where `ok`.
+    pub(crate) ql: Vec<[f64; 2]>,
     pub(crate) ok: Vec<bool>,
 }
 
@@ -1196,20 +1196,22 @@ pub(crate) trait NextValue: Sync {
         false
     }
 
-    /// [`NextValue::eval_raw`] of each next state of `xs` (`nx` coordinates each): where it is
-    /// a [`Next::Value`], its value and level into `vl` and `true` into `ok`; elsewhere `false`
-    /// (the selection evaluates those few again, for what they are).
+    /// [`NextValue::eval_raw`] of each next state of `xs` (`nx` coordinates each) whose stage
+    /// cost in `costs` is finite: where it is a [`Next::Value`] that needs no
+    /// [`NextValue::settle`], the total `cost + value` and the level into `ql` and `true`
+    /// into `ok`; elsewhere `false` (the selection takes those few from the start, in order).
     #[inline(always)]
     fn eval_raw_block<const LS: bool>(
         &self,
         xs: &[f64],
         nx: usize,
-        vl: &mut [[f64; 2]],
+        costs: &[f64],
+        ql: &mut [[f64; 2]],
         ok: &mut [bool],
         cell: &mut Cell,
     ) {
-        for ((xn, o), k) in xs.chunks_exact(nx).zip(vl).zip(ok) {
-            *k = put(self.eval_raw::<LS>(xn, cell), o);
+        for (((xn, &cost), o), k) in xs.chunks_exact(nx).zip(costs).zip(ql).zip(ok) {
+            *k = put(self, cost, self.eval_raw::<LS>(xn, cell), o);
         }
     }
 
@@ -1218,12 +1220,14 @@ pub(crate) trait NextValue: Sync {
     fn eval_clamped(&self, xn: &mut [f64], cell: &mut Cell) -> Option<(f64, f64)>;
 }
 
-/// Writes the value and level of `raw` into `vl` if it is a [`Next::Value`] (`true`).
+/// Writes the total and level of a control of stage cost `cost` whose next stage gives `raw`
+/// into `ql`, if the cost is finite and `raw` a [`Next::Value`] that `next` does not settle
+/// (`true`).
 #[inline(always)]
-fn put(raw: Next, vl: &mut [f64; 2]) -> bool {
+fn put<N: NextValue + ?Sized>(next: &N, cost: f64, raw: Next, ql: &mut [f64; 2]) -> bool {
     match raw {
-        Next::Value(v, l) => {
-            *vl = [v, l];
+        Next::Value(v, l) if cost.is_finite() && !next.settles(v, l) => {
+            *ql = [cost + v, l];
             true
         }
         _ => false,
@@ -1285,6 +1289,48 @@ impl<'a, L> InterpNext<'a, L> {
             }
             Err(Located::Nan(j)) => Next::Nan(NanOutput::State(j), f64::NAN),
             Err(_) => Next::Outside,
+        }
+    }
+
+    /// [`NextValue::eval_raw_block`] from the interleaved table, with the locator's fast path;
+    /// `RN`: [`InterpNext::renormalise`], fixed for the loop.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn pair_block<const RN: bool>(
+        &self,
+        locator: &L,
+        pairs: &[[f64; 2]],
+        xs: &[f64],
+        nx: usize,
+        costs: &[f64],
+        ql: &mut [[f64; 2]],
+        ok: &mut [bool],
+    ) where
+        L: grid::SmallLocator,
+    {
+        let total = |xn: &[f64], cost: f64, o: &mut [f64; 2]| {
+            match locator.interp_pair_inside(self.locs, self.coords, pairs, xn) {
+                // `cost - cost` is 0 exactly for a finite cost (NaN otherwise): one compare.
+                #[allow(clippy::eq_op)]
+                Some([v, l])
+                    if cost - cost == 0.0
+                        && !(RN && (v == f64::INFINITY || l == f64::INFINITY)) =>
+                {
+                    *o = [cost + v, l];
+                    true
+                }
+                _ => false,
+            }
+        };
+        if L::AXES > 0 && L::AXES == nx {
+            // States of a fixed number of coordinates.
+            for (((xn, &cost), o), k) in xs.chunks_exact(L::AXES).zip(costs).zip(ql).zip(ok) {
+                *k = total(xn, cost, o);
+            }
+        } else {
+            for (((xn, &cost), o), k) in xs.chunks_exact(nx).zip(costs).zip(ql).zip(ok) {
+                *k = total(xn, cost, o);
+            }
         }
     }
 
@@ -1396,45 +1442,32 @@ impl<L: grid::SmallLocator> NextValue for InterpNext<'_, L> {
         &self,
         xs: &[f64],
         nx: usize,
-        vl: &mut [[f64; 2]],
+        costs: &[f64],
+        ql: &mut [[f64; 2]],
         ok: &mut [bool],
         cell: &mut Cell,
     ) {
         // The evaluator's kind is resolved once per block, so that each loop is straight, and
         // a locator of a fixed number of axes walks states of that many coordinates.
-        let states = |vl, ok| xs.chunks_exact(nx).zip(vl).zip(ok);
+        let states = |ql, ok| xs.chunks_exact(nx).zip(costs).zip(ql).zip(ok);
         match &self.locator {
             Some(locator) => match (self.pairs, LS) {
                 (Some(pairs), true) => {
-                    let pair = |xn: &[f64], o: &mut [f64; 2], k: &mut bool| match locator
-                        .locate_inside(self.locs, self.coords, xn)
-                    {
-                        Some(c) => {
-                            *o = grid::interp_small_pair(pairs, &c);
-                            *k = true;
-                        }
-                        None => *k = false,
-                    };
-                    if L::AXES > 0 && L::AXES == nx {
-                        // States of a fixed number of coordinates.
-                        for ((xn, o), k) in xs.chunks_exact(L::AXES).zip(vl).zip(ok) {
-                            pair(xn, o, k);
-                        }
+                    if self.renormalise {
+                        self.pair_block::<true>(locator, pairs, xs, nx, costs, ql, ok);
                     } else {
-                        for ((xn, o), k) in states(vl, ok) {
-                            pair(xn, o, k);
-                        }
+                        self.pair_block::<false>(locator, pairs, xs, nx, costs, ql, ok);
                     }
                 }
                 _ => {
-                    for ((xn, o), k) in states(vl, ok) {
-                        *k = put(self.small::<LS>(locator, xn), o);
+                    for (((xn, &cost), o), k) in states(ql, ok) {
+                        *k = put(self, cost, self.small::<LS>(locator, xn), o);
                     }
                 }
             },
             None => {
-                for ((xn, o), k) in states(vl, ok) {
-                    *k = put(self.general::<LS>(xn, cell), o);
+                for (((xn, &cost), o), k) in states(ql, ok) {
+                    *k = put(self, cost, self.general::<LS>(xn, cell), o);
                 }
             }
         }
@@ -1550,16 +1583,16 @@ fn minimise<M: Model, N: NextValue, const LS: bool, const DPM: bool>(
         let Block {
             xn: xs,
             costs,
-            vl,
+            ql,
             ok,
         } = block;
         let all = nu > 0 && env.feasible.len() == env.data.len();
         for (b, controls) in env.feasible.chunks(BLOCK).enumerate() {
             let n = controls.len();
-            let (Some(xs), Some(costs), Some(vl), Some(ok)) = (
+            let (Some(xs), Some(costs), Some(ql), Some(ok)) = (
                 xs.get_mut(..n * nx),
                 costs.get_mut(..n),
-                vl.get_mut(..n),
+                ql.get_mut(..n),
                 ok.get_mut(..n),
             ) else {
                 break;
@@ -1598,20 +1631,19 @@ fn minimise<M: Model, N: NextValue, const LS: bool, const DPM: bool>(
                         .unwrap_or(f64::INFINITY);
                 }
             }
-            next.eval_raw_block::<LS>(xs, nx, vl, ok, cell);
-            for ((((&c, &cost), &vl), &ok), xn) in controls
+            next.eval_raw_block::<LS>(xs, nx, costs, ql, ok, cell);
+            for ((((&c, &cost), &[total, l]), &ok), xn) in controls
                 .iter()
                 .zip(costs.iter())
-                .zip(vl.iter())
+                .zip(ql.iter())
                 .zip(ok.iter())
                 .zip(xs.chunks_exact_mut(nx))
             {
                 if ok {
-                    sel.consider_value::<M, N, LS>(
-                        env, next, c, cost, vl, xn, cell, nan, node, dpm,
-                    );
+                    sel.take_total::<LS>(env.cap, c, total, l, dpm);
                 } else {
-                    // Outside the grid or NaN: evaluated again, for which.
+                    // The rare paths (an infeasible or NaN cost, a next state outside the grid
+                    // or NaN, the renormalised-corner fallback), from the start.
                     sel.consider::<M, N, LS>(env, next, c, Some(cost), xn, cell, nan, node, dpm);
                 }
             }
@@ -1706,34 +1738,6 @@ impl Selection {
         self.take::<M, N, LS>(env, next, c, cost, value, xn, cell, nan, node, dpm);
     }
 
-    /// As [`Selection::consider`], with the next stage's raw value and level at `xn` already
-    /// found ([`NextValue::eval_raw_block`]).
-    #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    fn consider_value<M: Model, N: NextValue, const LS: bool>(
-        &mut self,
-        env: &StageEnv<'_, M>,
-        next: &N,
-        c: u32,
-        cost: f64,
-        [v, l]: [f64; 2],
-        xn: &mut [f64],
-        cell: &mut Cell,
-        nan: &mut Option<NanInfo>,
-        node: usize,
-        dpm: bool,
-    ) {
-        let Some(cost) = self.feasible_cost(env, c, Some(cost), nan, node, dpm) else {
-            return;
-        };
-        if next.settles(v, l) {
-            let value = next.settle::<LS>(Next::Value(v, l), xn, cell);
-            self.take::<M, N, LS>(env, next, c, cost, value, xn, cell, nan, node, dpm);
-        } else {
-            self.take_value::<LS>(env.cap, c, cost, v, l, dpm);
-        }
-    }
-
     /// The stage cost of control `c` if it is feasible; records a NaN, and DPM's level of a
     /// model-infeasible control, otherwise.
     #[inline(always)]
@@ -1747,11 +1751,12 @@ impl Selection {
         dpm: bool,
     ) -> Option<f64> {
         match cost {
+            // Finite: one range test (NaN fails it).
+            Some(cost) if cost > f64::NEG_INFINITY && cost < f64::INFINITY => Some(cost),
             Some(cost) if is_bad(cost) => {
                 record_nan(nan, node, c as usize, NanOutput::Cost, cost);
                 None
             }
-            Some(cost) if cost < f64::INFINITY => Some(cost),
             _ => {
                 // DPM: a model-infeasible control has the level MyInf.
                 if dpm && env.cap < self.min_l {
@@ -1804,22 +1809,13 @@ impl Selection {
                 return;
             }
         };
-        self.take_value::<LS>(env.cap, c, cost, vn, ln, dpm);
+        self.take_total::<LS>(env.cap, c, cost + vn, ln, dpm);
     }
 
-    /// Control `c` of feasible stage cost `cost`, whose next state has the value `vn` and the
+    /// Control `c` of total `total` (its feasible stage cost plus the next value) and next
     /// level `ln`.
     #[inline(always)]
-    fn take_value<const LS: bool>(
-        &mut self,
-        cap: f64,
-        c: u32,
-        cost: f64,
-        vn: f64,
-        ln: f64,
-        dpm: bool,
-    ) {
-        let total = cost + vn;
+    fn take_total<const LS: bool>(&mut self, cap: f64, c: u32, total: f64, ln: f64, dpm: bool) {
         if dpm {
             // DPM: the minimum over all controls of Q cut at MyInf, first minimum on ties.
             let q = total.min(cap);
