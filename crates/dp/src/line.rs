@@ -334,7 +334,10 @@ pub(crate) struct BoundaryNext<'a, N> {
 }
 
 impl<N: NextValue> NextValue for BoundaryNext<'_, N> {
-    const BLOCKS: bool = N::BLOCKS;
+    #[inline(always)]
+    fn block_pass<const LS: bool>(&self, dpm: bool) -> bool {
+        self.inner.block_pass::<LS>(dpm)
+    }
 
     #[inline(always)]
     fn eval_raw<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next {
@@ -342,6 +345,15 @@ impl<N: NextValue> NextValue for BoundaryNext<'_, N> {
             Err(()) => Next::Outside,
             Ok(Some(v)) => Next::Value(v, 0.0),
             Ok(None) => self.inner.eval_raw::<LS>(xn, cell),
+        }
+    }
+
+    #[inline(always)]
+    fn eval<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next {
+        match self.line.value(self.v, xn[0]) {
+            Err(()) => Next::Outside,
+            Ok(Some(v)) => Next::Value(v, 0.0),
+            Ok(None) => self.inner.eval::<LS>(xn, cell),
         }
     }
 

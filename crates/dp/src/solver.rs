@@ -1154,11 +1154,7 @@ fn run_with<M: Model, R: StageRun<M>, N: NextValue>(
 }
 
 /// The cost-to-go (and level) at a next state.
-///
-/// `repr(u8)`: a plain tag byte, so that a block's values are told apart with one compare (the
-/// default layout would fold the tag into [`NanOutput`]'s).
 #[derive(Debug, Clone, Copy, Default)]
-#[repr(u8)]
 pub(crate) enum Next {
     #[default]
     Outside,
@@ -1168,9 +1164,15 @@ pub(crate) enum Next {
 
 /// How the next stage's cost-to-go is evaluated.
 pub(crate) trait NextValue: Sync {
-    /// The evaluator has a straight-line [`NextValue::eval_raw_block`] worth calling on a block
-    /// of next states before the selection walks them.
-    const BLOCKS: bool = false;
+    /// The evaluator has a straight-line [`NextValue::eval_raw_block`] that pays for a pass of
+    /// its own over a block of next states (the level set `LS` if given, with DPM's variant if
+    /// `dpm`), before the selection walks them. Elsewhere the selection evaluates control by
+    /// control, which measured cheaper (callgrind, DPM's HEV example: its next states are often
+    /// outside the grid or of infeasible controls, which the selection takes one at a time).
+    #[inline(always)]
+    fn block_pass<const LS: bool>(&self, _dpm: bool) -> bool {
+        false
+    }
 
     /// The value and level at `xn`, before [`NextValue::settle`]; no side effect, so that it
     /// may be evaluated for a control that turns out infeasible.
@@ -1364,26 +1366,30 @@ impl<'a, L> InterpNext<'a, L> {
     }
 
     /// The finite-corner value and level at `xn` (located again, so that the common path keeps
-    /// its cell in registers), counted in `cell`.
+    /// its cell in registers), counted in `cell`; `(v, l)` as they are if `xn` is not inside
+    /// (it is: its value was found).
     #[cold]
     #[inline(never)]
-    fn renormalised<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next
+    fn renormalised<const LS: bool>(
+        &self,
+        xn: &[f64],
+        cell: &mut Cell,
+        (v, l): (f64, f64),
+    ) -> (f64, f64)
     where
         L: grid::SmallLocator,
     {
-        let (v, l) = match &self.locator {
-            Some(locator) => {
-                let Ok(c) = locator.locate(self.locs, self.coords, xn) else {
-                    return Next::Outside;
-                };
-                (
+        let finite = match &self.locator {
+            Some(locator) => match locator.locate(self.locs, self.coords, xn) {
+                Ok(c) => (
                     c.interp_finite(self.v),
                     self.level::<LS>(xn, |t| c.interp_finite(t)),
-                )
-            }
+                ),
+                Err(_) => return (v, l),
+            },
             None => {
                 if grid::locate(self.locs, self.coords, xn, cell) != Located::Inside {
-                    return Next::Outside;
+                    return (v, l);
                 }
                 (
                     cell.interp_finite(self.v),
@@ -1392,7 +1398,7 @@ impl<'a, L> InterpNext<'a, L> {
             }
         };
         cell.renormalised += 1;
-        Next::Value(v, l)
+        finite
     }
 
     #[inline(always)]
@@ -1408,7 +1414,11 @@ impl<'a, L> InterpNext<'a, L> {
 }
 
 impl<L: grid::SmallLocator> NextValue for InterpNext<'_, L> {
-    const BLOCKS: bool = true;
+    #[inline(always)]
+    fn block_pass<const LS: bool>(&self, dpm: bool) -> bool {
+        // Our level set on the interleaved table.
+        LS && !dpm && self.pairs.is_some() && self.locator.is_some()
+    }
 
     #[inline(always)]
     fn eval_raw<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next {
@@ -1421,12 +1431,50 @@ impl<L: grid::SmallLocator> NextValue for InterpNext<'_, L> {
         }
     }
 
+    /// [`NextValue::eval_raw`] then [`NextValue::settle`] in one body, so that the control's
+    /// selection matches on what it builds (no [`Next`] in memory).
+    #[inline(always)]
+    fn eval<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next {
+        let (v, l) = match &self.locator {
+            Some(locator) => match locator.locate(self.locs, self.coords, xn) {
+                Ok(c) => match (self.pairs, LS) {
+                    (Some(pairs), true) => {
+                        let [v, l] = grid::interp_small_pair(pairs, &c);
+                        (v, l)
+                    }
+                    _ => (
+                        grid::interp_small(self.v, &c),
+                        self.level::<LS>(xn, |t| grid::interp_small(t, &c)),
+                    ),
+                },
+                Err(Located::Nan(j)) => return Next::Nan(NanOutput::State(j), f64::NAN),
+                Err(_) => return Next::Outside,
+            },
+            None => match grid::locate(self.locs, self.coords, xn, cell) {
+                Located::Inside => (
+                    grid::interp(self.v, cell),
+                    self.level::<LS>(xn, |t| grid::interp(t, cell)),
+                ),
+                Located::Outside(_) => return Next::Outside,
+                Located::Nan(j) => return Next::Nan(NanOutput::State(j), f64::NAN),
+            },
+        };
+        // The rare path: only queries touching an infeasible corner get there.
+        let (v, l) = if self.renormalise && (v == f64::INFINITY || l == f64::INFINITY) {
+            self.renormalised::<LS>(xn, cell, (v, l))
+        } else {
+            (v, l)
+        };
+        Next::Value(v, l)
+    }
+
     #[inline(always)]
     fn settle<const LS: bool>(&self, raw: Next, xn: &[f64], cell: &mut Cell) -> Next {
         match raw {
             // The rare path: only queries touching an infeasible corner get there.
             Next::Value(v, l) if self.renormalise && (v == f64::INFINITY || l == f64::INFINITY) => {
-                self.renormalised::<LS>(xn, cell)
+                let (v, l) = self.renormalised::<LS>(xn, cell, (v, l));
+                Next::Value(v, l)
             }
             raw => raw,
         }
@@ -1576,7 +1624,7 @@ fn minimise<M: Model, N: NextValue, const LS: bool, const DPM: bool>(
     let mut sel = Selection::new(if LS && !dpm { f64::INFINITY } else { env.cap });
     let nu = env.nu;
     let nx = x.len();
-    if N::BLOCKS && nx > 0 {
+    if nx > 0 && next.block_pass::<LS>(dpm) {
         // Three passes per block of controls, each a short loop with few live values: the
         // model's next states and costs, the next stage's values there, then the selection in
         // control order (so the first NaN and every tie are as with one pass per control).
@@ -1751,12 +1799,11 @@ impl Selection {
         dpm: bool,
     ) -> Option<f64> {
         match cost {
-            // Finite: one range test (NaN fails it).
-            Some(cost) if cost > f64::NEG_INFINITY && cost < f64::INFINITY => Some(cost),
             Some(cost) if is_bad(cost) => {
                 record_nan(nan, node, c as usize, NanOutput::Cost, cost);
                 None
             }
+            Some(cost) if cost < f64::INFINITY => Some(cost),
             _ => {
                 // DPM: a model-infeasible control has the level MyInf.
                 if dpm && env.cap < self.min_l {
