@@ -350,7 +350,8 @@ impl<const D: usize> SmallLocator for UniformAxes<D> {
         let y: [f64; D] = std::array::from_fn(|j| t[j] + ROUND);
         let r: [f64; D] = std::array::from_fn(|j| y[j] - ROUND);
         let down: [bool; D] = std::array::from_fn(|j| r[j] > t[j]);
-        let f: [f64; D] = std::array::from_fn(|j| t[j] - if down[j] { r[j] - 1.0 } else { r[j] });
+        // `r - 0` is `r`: the subtraction of a mask-selected one is the branch-free floor.
+        let f: [f64; D] = std::array::from_fn(|j| t[j] - (r[j] - if down[j] { 1.0 } else { 0.0 }));
         let mut mid = true;
         for fj in f {
             mid &= (fj - 0.5).abs() < 0.5 - TOL;
