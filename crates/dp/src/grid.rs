@@ -339,9 +339,9 @@ impl<const D: usize> SmallLocator for UniformAxes<D> {
         let xs: &[f64; D] = x.get(..D)?.try_into().ok()?;
         let t: [f64; D] = std::array::from_fn(|j| (xs[j] - self.lo[j]) * self.inv_h[j]);
         let mut inside = true;
-        for j in 0..D {
+        for (&tj, &hi) in t.iter().zip(&self.last_tol) {
             // `&`, not `&&`: no early exit.
-            inside &= (t[j] >= -TOL) & (t[j] <= self.last_tol[j]);
+            inside &= (tj >= -TOL) & (tj <= hi);
         }
         if !inside {
             return None;
