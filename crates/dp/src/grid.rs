@@ -368,10 +368,7 @@ impl<const D: usize> SmallLocator for UniformAxes<D> {
             (y[j].to_bits().wrapping_sub(ROUND.to_bits()) as usize)
                 .wrapping_sub(usize::from(down[j]))
         });
-        let lerp = |f: f64, a: [f64; 2], z: [f64; 2]| {
-            let g = 1.0 - f;
-            [g * a[0] + f * z[0], g * a[1] + f * z[1]]
-        };
+        let lerp = lerp_pair;
         match (i.as_slice(), f.as_slice(), self.stride.as_slice()) {
             (&[i0], &[f0], _) => {
                 let [a, z] = pairs.get(i0..)?.first_chunk::<2>()?;
@@ -395,33 +392,26 @@ impl<const D: usize> SmallLocator for UniformAxes<D> {
 /// Multilinear interpolation over a [`SmallCell`].
 #[inline(always)]
 pub(crate) fn interp_small(v: &[f64], c: &SmallCell) -> f64 {
-    let b = c.base;
-    let lerp = |f: f64, a: f64, z: f64| (1.0 - f) * a + f * z;
-    if c.f1 > 0.0 {
-        let (lo, hi) = if c.f0 > 0.0 {
-            (
-                lerp(c.f0, v[b], v[b + c.s0]),
-                lerp(c.f0, v[b + c.s1], v[b + c.s0 + c.s1]),
-            )
-        } else {
-            (v[b], v[b + c.s1])
-        };
-        lerp(c.f1, lo, hi)
-    } else if c.f0 > 0.0 {
-        lerp(c.f0, v[b], v[b + c.s0])
-    } else {
-        v[b]
-    }
+    interp_slots(v, c, |f, a, z| (1.0 - f) * a + f * z)
 }
 
 /// [`interp_small`] of two interleaved tables at once, lane by lane the same arithmetic.
 #[inline(always)]
 pub(crate) fn interp_small_pair(v: &[[f64; 2]], c: &SmallCell) -> [f64; 2] {
+    interp_slots(v, c, lerp_pair)
+}
+
+/// `(1 - f) a + f z`, lane by lane.
+#[inline(always)]
+fn lerp_pair(f: f64, a: [f64; 2], z: [f64; 2]) -> [f64; 2] {
+    let g = 1.0 - f;
+    [g * a[0] + f * z[0], g * a[1] + f * z[1]]
+}
+
+/// The corners of `c` in `v` combined by `lerp`, over the off-node slots in order.
+#[inline(always)]
+fn interp_slots<T: Copy>(v: &[T], c: &SmallCell, lerp: impl Fn(f64, T, T) -> T) -> T {
     let b = c.base;
-    let lerp = |f: f64, a: [f64; 2], z: [f64; 2]| {
-        let g = 1.0 - f;
-        [g * a[0] + f * z[0], g * a[1] + f * z[1]]
-    };
     if c.f1 > 0.0 {
         let (lo, hi) = if c.f0 > 0.0 {
             (
