@@ -105,10 +105,12 @@ fn axis_pos(loc: &AxisLoc, coords: &[f64], x: f64) -> Option<(usize, f64)> {
                 return None;
             }
             // Truncation is floor for t >= 0, and within the tolerance below 0 it gives node 0
-            // with a tiny negative fraction that `snap` removes; signed conversions are single
-            // instructions on x86-64 (unsigned ones are not), and there is no libm call.
-            let i = t as i64;
-            Some(snap(i as usize, t - i as f64, loc.n))
+            // with a tiny negative fraction that `snap` removes. `t` is in range, so a
+            // conversion to `u32` gives the same node as any other; it is the one whose
+            // saturation x86-64 does without compares (max, min, convert), and there is no libm
+            // call.
+            let i = t as u32;
+            Some(snap(i as usize, t - f64::from(i), loc.n))
         }
         LocKind::CategoricalIota => {
             let i = x as i64;
@@ -162,11 +164,13 @@ pub(crate) fn locate(locs: &[AxisLoc], coords: &[f64], x: &[f64], cell: &mut Cel
     Located::Inside
 }
 
-/// A located cell with at most two off-node axes, kept in registers.
+/// A located cell with at most two off-node axes, kept in registers: two slots of a stride and a
+/// fraction, a slot with fraction 0 being unused. [`locate_small`] fills slot 0 first;
+/// [`UniformAxes`] gives slot `j` to axis `j` (no counting). Either way the interpolation is the
+/// same arithmetic on the same corners as [`interp`] over the off-node axes in axis order.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct SmallCell {
     base: usize,
-    m: usize,
     s0: usize,
     f0: f64,
     s1: usize,
@@ -183,7 +187,6 @@ pub(crate) fn locate_small(
 ) -> Result<SmallCell, Located> {
     let mut c = SmallCell {
         base: 0,
-        m: 0,
         s0: 0,
         f0: 0.0,
         s1: 0,
@@ -195,14 +198,13 @@ pub(crate) fn locate_small(
         };
         c.base += i * loc.stride;
         if f > 0.0 {
-            if c.m == 0 {
+            if c.f0 == 0.0 {
                 c.s0 = loc.stride;
                 c.f0 = f;
             } else {
                 c.s1 = loc.stride;
                 c.f1 = f;
             }
-            c.m += 1;
         }
     }
     Ok(c)
@@ -212,8 +214,32 @@ pub(crate) fn locate_small(
 /// ([`AnySmall`]) or, when every state axis is uniform, with the axes' parameters held in
 /// fixed-size arrays ([`UniformAxes`]), which saves the per-axis kind dispatch and loop.
 pub(crate) trait SmallLocator: Sync {
+    /// The number of state axes this locator is made for (0: any).
+    const AXES: usize = 0;
+
     /// As [`locate_small`].
     fn locate(&self, locs: &[AxisLoc], coords: &[f64], x: &[f64]) -> Result<SmallCell, Located>;
+
+    /// [`SmallLocator::locate`]'s cell if `x` is inside, `None` otherwise (outside or NaN, not
+    /// saying which).
+    #[inline(always)]
+    fn locate_inside(&self, locs: &[AxisLoc], coords: &[f64], x: &[f64]) -> Option<SmallCell> {
+        self.locate(locs, coords, x).ok()
+    }
+
+    /// [`interp_small_pair`] at `x` if `x` is inside, `None` otherwise: the block evaluation's
+    /// fast path.
+    #[inline(always)]
+    fn interp_pair_inside(
+        &self,
+        locs: &[AxisLoc],
+        coords: &[f64],
+        pairs: &[[f64; 2]],
+        x: &[f64],
+    ) -> Option<[f64; 2]> {
+        self.locate_inside(locs, coords, x)
+            .map(|c| interp_small_pair(pairs, &c))
+    }
 }
 
 /// [`locate_small`] itself, for any mix of axis kinds.
@@ -238,9 +264,13 @@ pub(crate) struct UniformAxes<const D: usize> {
 }
 
 impl<const D: usize> UniformAxes<D> {
-    /// The axes of `locs` if there are exactly `D`, all uniform.
+    /// The axes of `locs` if there are exactly `D`, all uniform, the first of stride 1 (as
+    /// every stage's first axis is).
     pub(crate) fn of(locs: &[AxisLoc]) -> Option<Self> {
-        if locs.len() != D || locs.iter().any(|l| l.kind != LocKind::Uniform) {
+        if locs.len() != D
+            || locs.iter().any(|l| l.kind != LocKind::Uniform)
+            || locs.first().is_some_and(|l| l.stride != 1)
+        {
             return None;
         }
         Some(Self {
@@ -254,74 +284,148 @@ impl<const D: usize> UniformAxes<D> {
 }
 
 impl<const D: usize> SmallLocator for UniformAxes<D> {
+    const AXES: usize = D;
+
     #[inline(always)]
     fn locate(&self, _locs: &[AxisLoc], _coords: &[f64], x: &[f64]) -> Result<SmallCell, Located> {
-        let mut c = SmallCell {
-            base: 0,
-            m: 0,
-            s0: 0,
-            f0: 0.0,
-            s1: 0,
-            f1: 0.0,
-        };
         let Some(x) = x.get(..D) else {
             return Err(Located::Outside(0));
         };
+        // Slot j is axis j's (D <= 2 where this is used): no count of off-node axes to keep.
+        let mut base = 0;
+        let mut s = [0; 2];
+        let mut f = [0.0; 2];
         for (j, &xj) in x.iter().enumerate() {
             let t = (xj - self.lo[j]) * self.inv_h[j];
             if !(t >= -TOL && t <= self.last_tol[j]) {
                 return Err(outside_or_nan(j, xj));
             }
-            let i = t as i64;
-            let (i, f) = snap(i as usize, t - i as f64, self.n[j]);
-            c.base += i * self.stride[j];
-            if f > 0.0 {
-                if c.m == 0 {
-                    c.s0 = self.stride[j];
-                    c.f0 = f;
-                } else {
-                    c.s1 = self.stride[j];
-                    c.f1 = f;
-                }
-                c.m += 1;
+            // As in `axis_pos`.
+            let i = t as u32;
+            let (i, fj) = snap(i as usize, t - f64::from(i), self.n[j]);
+            base += i * self.stride[j];
+            if let (Some(sj), Some(fs)) = (s.get_mut(j), f.get_mut(j)) {
+                *sj = self.stride[j];
+                *fs = fj;
             }
         }
-        Ok(c)
+        Ok(SmallCell {
+            base,
+            s0: s[0],
+            f0: f[0],
+            s1: s[1],
+            f1: f[1],
+        })
+    }
+
+    /// Where every axis is strictly inside a cell (the common case), computed axis-parallel
+    /// (lane-wise code that LLVM keeps in one SSE2 register for two axes) with one branch for
+    /// all axes inside the grid and one for all strictly inside their cells, the node found by
+    /// rounding (no conversion, hence no saturation tests), the corners read as two pairs of
+    /// neighbours `[b, b + 1]` and `[b + s1, b + s1 + 1]` (axis 0 has stride 1) from one
+    /// checked window, and interpolated with no test of the fractions. Elsewhere (a fraction within
+    /// [`TOL`] of a node: the snap) it is [`UniformAxes::locate`]'s path. Either way the same
+    /// arithmetic as [`interp_small_pair`] after [`UniformAxes::locate`], bit for bit.
+    #[inline(always)]
+    fn interp_pair_inside(
+        &self,
+        locs: &[AxisLoc],
+        coords: &[f64],
+        pairs: &[[f64; 2]],
+        x: &[f64],
+    ) -> Option<[f64; 2]> {
+        /// `1.5 · 2^52`: `t + ROUND` is `ROUND + round(t)` exactly for `|t| < 2^51`.
+        const ROUND: f64 = 6_755_399_441_055_744.0;
+        let xs: &[f64; D] = x.get(..D)?.try_into().ok()?;
+        let t: [f64; D] = std::array::from_fn(|j| (xs[j] - self.lo[j]) * self.inv_h[j]);
+        let mut inside = true;
+        for (&tj, &hi) in t.iter().zip(&self.last_tol) {
+            // `&`, not `&&`: no early exit.
+            inside &= (tj >= -TOL) & (tj <= hi);
+        }
+        if !inside {
+            return None;
+        }
+        // floor(t), exactly: the nearest integer, less one where it lies above.
+        let y: [f64; D] = std::array::from_fn(|j| t[j] + ROUND);
+        let r: [f64; D] = std::array::from_fn(|j| y[j] - ROUND);
+        let down: [bool; D] = std::array::from_fn(|j| r[j] > t[j]);
+        // `r - 0` is `r`: the subtraction of a mask-selected one is the branch-free floor.
+        let f: [f64; D] = std::array::from_fn(|j| t[j] - (r[j] - if down[j] { 1.0 } else { 0.0 }));
+        let mut mid = true;
+        for fj in f {
+            mid &= (fj - 0.5).abs() < 0.5 - TOL;
+        }
+        if !mid {
+            return self
+                .locate(locs, coords, x)
+                .ok()
+                .map(|c| interp_small_pair(pairs, &c));
+        }
+        // Strictly inside a cell: t > TOL, so floor(t) is the truncation `locate` takes, and
+        // `f` the same fraction.
+        let i: [usize; D] = std::array::from_fn(|j| {
+            (y[j].to_bits().wrapping_sub(ROUND.to_bits()) as usize)
+                .wrapping_sub(usize::from(down[j]))
+        });
+        let lerp = lerp_pair;
+        match (i.as_slice(), f.as_slice(), self.stride.as_slice()) {
+            (&[i0], &[f0], _) => {
+                let [a, z] = pairs.get(i0..)?.first_chunk::<2>()?;
+                Some(lerp(f0, *a, *z))
+            }
+            (&[i0, i1], &[f0, f1], &[_, s1]) => {
+                // One window of `s1 + 2` nodes holds the four corners: its first two and its
+                // last two.
+                let w = pairs.get(i0 + i1 * s1..)?.get(..s1 + 2)?;
+                let ([a0, z0], [a1, z1]) = (w.first_chunk::<2>()?, w.last_chunk::<2>()?);
+                Some(lerp(f1, lerp(f0, *a0, *z0), lerp(f0, *a1, *z1)))
+            }
+            _ => self
+                .locate(locs, coords, x)
+                .ok()
+                .map(|c| interp_small_pair(pairs, &c)),
+        }
     }
 }
 
 /// Multilinear interpolation over a [`SmallCell`].
 #[inline(always)]
 pub(crate) fn interp_small(v: &[f64], c: &SmallCell) -> f64 {
-    let b = c.base;
-    match c.m {
-        0 => v[b],
-        1 => (1.0 - c.f0) * v[b] + c.f0 * v[b + c.s0],
-        _ => {
-            let g0 = 1.0 - c.f0;
-            let lo = g0 * v[b] + c.f0 * v[b + c.s0];
-            let hi = g0 * v[b + c.s1] + c.f0 * v[b + c.s0 + c.s1];
-            (1.0 - c.f1) * lo + c.f1 * hi
-        }
-    }
+    interp_slots(v, c, |f, a, z| (1.0 - f) * a + f * z)
 }
 
 /// [`interp_small`] of two interleaved tables at once, lane by lane the same arithmetic.
 #[inline(always)]
 pub(crate) fn interp_small_pair(v: &[[f64; 2]], c: &SmallCell) -> [f64; 2] {
+    interp_slots(v, c, lerp_pair)
+}
+
+/// `(1 - f) a + f z`, lane by lane.
+#[inline(always)]
+fn lerp_pair(f: f64, a: [f64; 2], z: [f64; 2]) -> [f64; 2] {
+    let g = 1.0 - f;
+    [g * a[0] + f * z[0], g * a[1] + f * z[1]]
+}
+
+/// The corners of `c` in `v` combined by `lerp`, over the off-node slots in order.
+#[inline(always)]
+fn interp_slots<T: Copy>(v: &[T], c: &SmallCell, lerp: impl Fn(f64, T, T) -> T) -> T {
     let b = c.base;
-    let lerp = |f: f64, a: [f64; 2], z: [f64; 2]| {
-        let g = 1.0 - f;
-        [g * a[0] + f * z[0], g * a[1] + f * z[1]]
-    };
-    match c.m {
-        0 => v[b],
-        1 => lerp(c.f0, v[b], v[b + c.s0]),
-        _ => {
-            let lo = lerp(c.f0, v[b], v[b + c.s0]);
-            let hi = lerp(c.f0, v[b + c.s1], v[b + c.s0 + c.s1]);
-            lerp(c.f1, lo, hi)
-        }
+    if c.f1 > 0.0 {
+        let (lo, hi) = if c.f0 > 0.0 {
+            (
+                lerp(c.f0, v[b], v[b + c.s0]),
+                lerp(c.f0, v[b + c.s1], v[b + c.s0 + c.s1]),
+            )
+        } else {
+            (v[b], v[b + c.s1])
+        };
+        lerp(c.f1, lo, hi)
+    } else if c.f0 > 0.0 {
+        lerp(c.f0, v[b], v[b + c.s0])
+    } else {
+        v[b]
     }
 }
 
@@ -425,11 +529,19 @@ impl Cell {
 }
 
 impl SmallCell {
-    /// [`interp_finite`] over this cell.
+    /// [`interp_finite`] over this cell (its used slots, in order).
     pub(crate) fn interp_finite(&self, v: &[f64]) -> f64 {
-        let strides = [self.s0, self.s1];
-        let fracs = [self.f0, self.f1];
-        interp_finite(v, self.base, &strides[..self.m], &fracs[..self.m])
+        let mut strides = [0; 2];
+        let mut fracs = [0.0; 2];
+        let mut m = 0;
+        for (s, f) in [(self.s0, self.f0), (self.s1, self.f1)] {
+            if f > 0.0 {
+                strides[m] = s;
+                fracs[m] = f;
+                m += 1;
+            }
+        }
+        interp_finite(v, self.base, &strides[..m], &fracs[..m])
     }
 }
 

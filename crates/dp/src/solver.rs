@@ -125,20 +125,18 @@ pub(crate) struct Scratch {
 }
 
 impl Scratch {
-    /// The scratch of states with `nx` axes, with [`Block`] buffers if `blocks`.
-    pub(crate) fn new(nx: usize, blocks: bool) -> Self {
+    /// The scratch of states with `nx` axes, with its [`Block`] buffers.
+    pub(crate) fn new(nx: usize) -> Self {
         Self {
             x: vec![0.0; nx],
             xn: vec![0.0; nx],
             cell: Cell::default(),
             nan: None,
-            block: if blocks {
-                Block {
-                    xn: vec![0.0; BLOCK * nx],
-                    costs: vec![0.0; BLOCK],
-                }
-            } else {
-                Block::default()
+            block: Block {
+                xn: vec![0.0; BLOCK * nx],
+                costs: vec![0.0; BLOCK],
+                ql: vec![[0.0; 2]; BLOCK],
+                ok: vec![false; BLOCK],
             },
         }
     }
@@ -147,18 +145,24 @@ impl Scratch {
     fn bytes(&self) -> usize {
         (self.x.len() + self.xn.len() + self.block.xn.len() + self.block.costs.len())
             * std::mem::size_of::<f64>()
+            + self.block.ql.len() * std::mem::size_of::<[f64; 2]>()
+            + self.block.ok.len()
             + std::mem::size_of::<Self>()
     }
 }
 
-/// Controls per [`Model::step_block`] call.
+/// Controls per [`Model::step_block`] call, and per block of the minimisation.
 pub(crate) const BLOCK: usize = 32;
 
-/// The next states and costs of one [`Model::step_block`] call.
+/// The next states, costs and next-stage values of one block of controls: one
+/// [`Model::step_block`] call, or as many [`Model::step`] calls.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Block {
     pub(crate) xn: Vec<f64>,
     pub(crate) costs: Vec<f64>,
+    /// Each control's total (stage cost plus next value) and next level, where `ok`.
+    pub(crate) ql: Vec<[f64; 2]>,
+    pub(crate) ok: Vec<bool>,
 }
 
 /// Cost-to-go, level-set and policy tables.
@@ -329,14 +333,12 @@ impl<M: Model> Solver<M> {
             },
         };
         let n_chunks = shape.nodes.div_ceil(problem.settings.chunk_nodes);
-        let chunks = (0..n_chunks)
-            .map(|_| Scratch::new(shape.nx, M::STEP_BLOCKS))
-            .collect();
+        let chunks = (0..n_chunks).map(|_| Scratch::new(shape.nx)).collect();
         let cap = match problem.settings.infeasibility {
             Infeasibility::Infinite => f64::INFINITY,
             Infeasibility::Finite { penalty } => penalty,
         };
-        let fwd = Scratch::new(shape.nx, M::STEP_BLOCKS);
+        let fwd = Scratch::new(shape.nx);
         let pairs = if problem.interleaves_levels() {
             vec![[0.0; 2]; shape.nodes]
         } else {
@@ -1152,7 +1154,9 @@ fn run_with<M: Model, R: StageRun<M>, N: NextValue>(
 }
 
 /// The cost-to-go (and level) at a next state.
+#[derive(Debug, Clone, Copy, Default)]
 pub(crate) enum Next {
+    #[default]
     Outside,
     Nan(NanOutput, f64),
     Value(f64, f64),
@@ -1160,10 +1164,76 @@ pub(crate) enum Next {
 
 /// How the next stage's cost-to-go is evaluated.
 pub(crate) trait NextValue: Sync {
-    fn eval<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next;
+    /// The evaluator has a straight-line [`NextValue::eval_raw_block`] that pays for a pass of
+    /// its own over a block of next states (the level set `LS` if given, with DPM's variant if
+    /// `dpm`), before the selection walks them. Elsewhere the selection evaluates control by
+    /// control, which measured cheaper (callgrind, DPM's HEV example: its next states are often
+    /// outside the grid or of infeasible controls, which the selection takes one at a time).
+    #[inline(always)]
+    fn block_pass<const LS: bool>(&self, _dpm: bool) -> bool {
+        false
+    }
+
+    /// The value and level at `xn`, before [`NextValue::settle`]; no side effect, so that it
+    /// may be evaluated for a control that turns out infeasible.
+    fn eval_raw<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next;
+
+    /// Completes [`NextValue::eval_raw`]: the finite-corner fallback of
+    /// [`InfiniteCorners::Renormalise`](crate::InfiniteCorners::Renormalise), counted in `cell`.
+    #[inline(always)]
+    fn settle<const LS: bool>(&self, raw: Next, _xn: &[f64], _cell: &mut Cell) -> Next {
+        raw
+    }
+
+    /// The value and level at `xn`.
+    #[inline(always)]
+    fn eval<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next {
+        let raw = self.eval_raw::<LS>(xn, cell);
+        self.settle::<LS>(raw, xn, cell)
+    }
+
+    /// Whether [`NextValue::settle`] may change the raw value `v` and level `l`.
+    #[inline(always)]
+    fn settles(&self, _v: f64, _l: f64) -> bool {
+        false
+    }
+
+    /// [`NextValue::eval_raw`] of each next state of `xs` (`nx` coordinates each) whose stage
+    /// cost in `costs` is finite: where it is a [`Next::Value`] that needs no
+    /// [`NextValue::settle`], the total `cost + value` and the level into `ql` and `true`
+    /// into `ok`; elsewhere `false` (the selection takes those few from the start, in order).
+    #[inline(always)]
+    fn eval_raw_block<const LS: bool>(
+        &self,
+        xs: &[f64],
+        nx: usize,
+        costs: &[f64],
+        ql: &mut [[f64; 2]],
+        ok: &mut [bool],
+        cell: &mut Cell,
+    ) {
+        for (((xn, &cost), o), k) in xs.chunks_exact(nx).zip(costs).zip(ql).zip(ok) {
+            *k = put(self, cost, self.eval_raw::<LS>(xn, cell), o);
+        }
+    }
+
     /// DPM's level-set lookup of a next state outside the grid: the level at `xn` clamped into
     /// the grid (exactly at `xn` on the final stage), and the cost-to-go there. Clamps `xn`.
     fn eval_clamped(&self, xn: &mut [f64], cell: &mut Cell) -> Option<(f64, f64)>;
+}
+
+/// Writes the total and level of a control of stage cost `cost` whose next stage gives `raw`
+/// into `ql`, if the cost is finite and `raw` a [`Next::Value`] that `next` does not settle
+/// (`true`).
+#[inline(always)]
+fn put<N: NextValue + ?Sized>(next: &N, cost: f64, raw: Next, ql: &mut [f64; 2]) -> bool {
+    match raw {
+        Next::Value(v, l) if cost.is_finite() && !next.settles(v, l) => {
+            *ql = [cost + v, l];
+            true
+        }
+        _ => false,
+    }
 }
 
 /// Clamps the continuous coordinates of `xn` into the stage's grid box; `false` if a
@@ -1208,6 +1278,129 @@ impl<'a, L> InterpNext<'a, L> {
         }
     }
 
+    /// The value and level at `xn` from the interleaved table (the level set's small grids).
+    #[inline(always)]
+    fn small_pair(&self, locator: &L, pairs: &[[f64; 2]], xn: &[f64]) -> Next
+    where
+        L: grid::SmallLocator,
+    {
+        match locator.locate(self.locs, self.coords, xn) {
+            Ok(c) => {
+                let [v, l] = grid::interp_small_pair(pairs, &c);
+                Next::Value(v, l)
+            }
+            Err(Located::Nan(j)) => Next::Nan(NanOutput::State(j), f64::NAN),
+            Err(_) => Next::Outside,
+        }
+    }
+
+    /// [`NextValue::eval_raw_block`] from the interleaved table, with the locator's fast path;
+    /// `RN`: [`InterpNext::renormalise`], fixed for the loop.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn pair_block<const RN: bool>(
+        &self,
+        locator: &L,
+        pairs: &[[f64; 2]],
+        xs: &[f64],
+        nx: usize,
+        costs: &[f64],
+        ql: &mut [[f64; 2]],
+        ok: &mut [bool],
+    ) where
+        L: grid::SmallLocator,
+    {
+        let total = |xn: &[f64], cost: f64, o: &mut [f64; 2]| {
+            match locator.interp_pair_inside(self.locs, self.coords, pairs, xn) {
+                // `cost - cost` is 0 exactly for a finite cost (NaN otherwise): one compare.
+                #[allow(clippy::eq_op)]
+                Some([v, l])
+                    if cost - cost == 0.0
+                        && !(RN && (v == f64::INFINITY || l == f64::INFINITY)) =>
+                {
+                    *o = [cost + v, l];
+                    true
+                }
+                _ => false,
+            }
+        };
+        if L::AXES > 0 && L::AXES == nx {
+            // States of a fixed number of coordinates.
+            for (((xn, &cost), o), k) in xs.chunks_exact(L::AXES).zip(costs).zip(ql).zip(ok) {
+                *k = total(xn, cost, o);
+            }
+        } else {
+            for (((xn, &cost), o), k) in xs.chunks_exact(nx).zip(costs).zip(ql).zip(ok) {
+                *k = total(xn, cost, o);
+            }
+        }
+    }
+
+    /// The value and level at `xn` on at most two continuous axes.
+    #[inline(always)]
+    fn small<const LS: bool>(&self, locator: &L, xn: &[f64]) -> Next
+    where
+        L: grid::SmallLocator,
+    {
+        match locator.locate(self.locs, self.coords, xn) {
+            Ok(c) => Next::Value(
+                grid::interp_small(self.v, &c),
+                self.level::<LS>(xn, |t| grid::interp_small(t, &c)),
+            ),
+            Err(Located::Nan(j)) => Next::Nan(NanOutput::State(j), f64::NAN),
+            Err(_) => Next::Outside,
+        }
+    }
+
+    /// The value and level at `xn` on any grid.
+    #[inline(always)]
+    fn general<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next {
+        match grid::locate(self.locs, self.coords, xn, cell) {
+            Located::Inside => Next::Value(
+                grid::interp(self.v, cell),
+                self.level::<LS>(xn, |t| grid::interp(t, cell)),
+            ),
+            Located::Outside(_) => Next::Outside,
+            Located::Nan(j) => Next::Nan(NanOutput::State(j), f64::NAN),
+        }
+    }
+
+    /// The finite-corner value and level at `xn` (located again, so that the common path keeps
+    /// its cell in registers), counted in `cell`; `(v, l)` as they are if `xn` is not inside
+    /// (it is: its value was found).
+    #[cold]
+    #[inline(never)]
+    fn renormalised<const LS: bool>(
+        &self,
+        xn: &[f64],
+        cell: &mut Cell,
+        (v, l): (f64, f64),
+    ) -> (f64, f64)
+    where
+        L: grid::SmallLocator,
+    {
+        let finite = match &self.locator {
+            Some(locator) => match locator.locate(self.locs, self.coords, xn) {
+                Ok(c) => (
+                    c.interp_finite(self.v),
+                    self.level::<LS>(xn, |t| c.interp_finite(t)),
+                ),
+                Err(_) => return (v, l),
+            },
+            None => {
+                if grid::locate(self.locs, self.coords, xn, cell) != Located::Inside {
+                    return (v, l);
+                }
+                (
+                    cell.interp_finite(self.v),
+                    self.level::<LS>(xn, |t| cell.interp_finite(t)),
+                )
+            }
+        };
+        cell.renormalised += 1;
+        finite
+    }
+
     #[inline(always)]
     fn level<const LS: bool>(&self, xn: &[f64], interp: impl FnOnce(&[f64]) -> f64) -> f64 {
         if !LS {
@@ -1222,45 +1415,109 @@ impl<'a, L> InterpNext<'a, L> {
 
 impl<L: grid::SmallLocator> NextValue for InterpNext<'_, L> {
     #[inline(always)]
-    fn eval<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next {
-        if let Some(locator) = &self.locator {
-            return match locator.locate(self.locs, self.coords, xn) {
-                Ok(c) => {
-                    let (mut v, mut l) = match self.pairs {
-                        Some(pairs) if LS => {
-                            let [v, l] = grid::interp_small_pair(pairs, &c);
-                            (v, l)
-                        }
-                        _ => (
-                            grid::interp_small(self.v, &c),
-                            self.level::<LS>(xn, |t| grid::interp_small(t, &c)),
-                        ),
-                    };
-                    // The rare path: only queries touching an infeasible corner get here.
-                    if self.renormalise && (v == f64::INFINITY || l == f64::INFINITY) {
-                        v = c.interp_finite(self.v);
-                        l = self.level::<LS>(xn, |t| c.interp_finite(t));
-                        cell.renormalised += 1;
-                    }
-                    Next::Value(v, l)
-                }
-                Err(Located::Nan(j)) => Next::Nan(NanOutput::State(j), f64::NAN),
-                Err(_) => Next::Outside,
-            };
+    fn block_pass<const LS: bool>(&self, dpm: bool) -> bool {
+        // Our level set on the interleaved table.
+        LS && !dpm && self.pairs.is_some() && self.locator.is_some()
+    }
+
+    #[inline(always)]
+    fn eval_raw<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next {
+        match &self.locator {
+            Some(locator) => match (self.pairs, LS) {
+                (Some(pairs), true) => self.small_pair(locator, pairs, xn),
+                _ => self.small::<LS>(locator, xn),
+            },
+            None => self.general::<LS>(xn, cell),
         }
-        match grid::locate(self.locs, self.coords, xn, cell) {
-            Located::Inside => {
-                let mut v = grid::interp(self.v, cell);
-                let mut l = self.level::<LS>(xn, |t| grid::interp(t, cell));
-                if self.renormalise && (v == f64::INFINITY || l == f64::INFINITY) {
-                    v = cell.interp_finite(self.v);
-                    l = self.level::<LS>(xn, |t| cell.interp_finite(t));
-                    cell.renormalised += 1;
-                }
+    }
+
+    /// [`NextValue::eval_raw`] then [`NextValue::settle`] in one body, so that the control's
+    /// selection matches on what it builds (no [`Next`] in memory).
+    #[inline(always)]
+    fn eval<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next {
+        let (v, l) = match &self.locator {
+            Some(locator) => match locator.locate(self.locs, self.coords, xn) {
+                Ok(c) => match (self.pairs, LS) {
+                    (Some(pairs), true) => {
+                        let [v, l] = grid::interp_small_pair(pairs, &c);
+                        (v, l)
+                    }
+                    _ => (
+                        grid::interp_small(self.v, &c),
+                        self.level::<LS>(xn, |t| grid::interp_small(t, &c)),
+                    ),
+                },
+                Err(Located::Nan(j)) => return Next::Nan(NanOutput::State(j), f64::NAN),
+                Err(_) => return Next::Outside,
+            },
+            None => match grid::locate(self.locs, self.coords, xn, cell) {
+                Located::Inside => (
+                    grid::interp(self.v, cell),
+                    self.level::<LS>(xn, |t| grid::interp(t, cell)),
+                ),
+                Located::Outside(_) => return Next::Outside,
+                Located::Nan(j) => return Next::Nan(NanOutput::State(j), f64::NAN),
+            },
+        };
+        // The rare path: only queries touching an infeasible corner get there.
+        let (v, l) = if self.renormalise && (v == f64::INFINITY || l == f64::INFINITY) {
+            self.renormalised::<LS>(xn, cell, (v, l))
+        } else {
+            (v, l)
+        };
+        Next::Value(v, l)
+    }
+
+    #[inline(always)]
+    fn settle<const LS: bool>(&self, raw: Next, xn: &[f64], cell: &mut Cell) -> Next {
+        match raw {
+            // The rare path: only queries touching an infeasible corner get there.
+            Next::Value(v, l) if self.renormalise && (v == f64::INFINITY || l == f64::INFINITY) => {
+                let (v, l) = self.renormalised::<LS>(xn, cell, (v, l));
                 Next::Value(v, l)
             }
-            Located::Outside(_) => Next::Outside,
-            Located::Nan(j) => Next::Nan(NanOutput::State(j), f64::NAN),
+            raw => raw,
+        }
+    }
+
+    #[inline(always)]
+    fn settles(&self, v: f64, l: f64) -> bool {
+        self.renormalise && (v == f64::INFINITY || l == f64::INFINITY)
+    }
+
+    #[inline(always)]
+    fn eval_raw_block<const LS: bool>(
+        &self,
+        xs: &[f64],
+        nx: usize,
+        costs: &[f64],
+        ql: &mut [[f64; 2]],
+        ok: &mut [bool],
+        cell: &mut Cell,
+    ) {
+        // The evaluator's kind is resolved once per block, so that each loop is straight, and
+        // a locator of a fixed number of axes walks states of that many coordinates.
+        let states = |ql, ok| xs.chunks_exact(nx).zip(costs).zip(ql).zip(ok);
+        match &self.locator {
+            Some(locator) => match (self.pairs, LS) {
+                (Some(pairs), true) => {
+                    if self.renormalise {
+                        self.pair_block::<true>(locator, pairs, xs, nx, costs, ql, ok);
+                    } else {
+                        self.pair_block::<false>(locator, pairs, xs, nx, costs, ql, ok);
+                    }
+                }
+                _ => {
+                    for (((xn, &cost), o), k) in states(ql, ok) {
+                        *k = put(self, cost, self.small::<LS>(locator, xn), o);
+                    }
+                }
+            },
+            None => {
+                for (((xn, &cost), o), k) in states(ql, ok) {
+                    *k = put(self, cost, self.general::<LS>(xn, cell), o);
+                }
+            }
         }
     }
 
@@ -1291,7 +1548,7 @@ pub(crate) struct TerminalNext<'a> {
 
 impl NextValue for TerminalNext<'_> {
     #[inline(always)]
-    fn eval<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next {
+    fn eval_raw<const LS: bool>(&self, xn: &[f64], cell: &mut Cell) -> Next {
         match grid::locate(self.locs, self.coords, xn, cell) {
             Located::Inside => {
                 let f = self.terminal.terminal_cost(xn);
@@ -1366,8 +1623,80 @@ fn minimise<M: Model, N: NextValue, const LS: bool, const DPM: bool>(
     let dpm = LS && DPM;
     let mut sel = Selection::new(if LS && !dpm { f64::INFINITY } else { env.cap });
     let nu = env.nu;
-    if M::STEP_BLOCKS {
-        let nx = x.len();
+    let nx = x.len();
+    if nx > 0 && next.block_pass::<LS>(dpm) {
+        // Three passes per block of controls, each a short loop with few live values: the
+        // model's next states and costs, the next stage's values there, then the selection in
+        // control order (so the first NaN and every tie are as with one pass per control).
+        let Block {
+            xn: xs,
+            costs,
+            ql,
+            ok,
+        } = block;
+        let all = nu > 0 && env.feasible.len() == env.data.len();
+        for (b, controls) in env.feasible.chunks(BLOCK).enumerate() {
+            let n = controls.len();
+            let (Some(xs), Some(costs), Some(ql), Some(ok)) = (
+                xs.get_mut(..n * nx),
+                costs.get_mut(..n),
+                ql.get_mut(..n),
+                ok.get_mut(..n),
+            ) else {
+                break;
+            };
+            if M::STEP_BLOCKS {
+                let controls_block = ControlBlock::of_stage(controls, env.u, nu, env.data);
+                env.model
+                    .step_block(env.stage, x, env.input, &controls_block, xs, costs);
+            } else if all {
+                // Every control is feasible (the list is sorted and distinct, so it is 0..n):
+                // walk the controls and their data in step, with no index checks.
+                let first = b * BLOCK;
+                let us = env.u.get(first * nu..).unwrap_or_default().chunks_exact(nu);
+                let data = env.data.get(first..).unwrap_or_default();
+                for (((u, d), xn), cost) in us
+                    .zip(data)
+                    .zip(xs.chunks_exact_mut(nx))
+                    .zip(costs.iter_mut())
+                {
+                    *cost = env
+                        .model
+                        .step(env.stage, x, u, env.input, d, xn)
+                        .unwrap_or(f64::INFINITY);
+                }
+            } else {
+                for ((&c, xn), cost) in controls
+                    .iter()
+                    .zip(xs.chunks_exact_mut(nx))
+                    .zip(costs.iter_mut())
+                {
+                    let ci = c as usize;
+                    let u = &env.u[ci * nu..ci * nu + nu];
+                    *cost = env
+                        .model
+                        .step(env.stage, x, u, env.input, &env.data[ci], xn)
+                        .unwrap_or(f64::INFINITY);
+                }
+            }
+            next.eval_raw_block::<LS>(xs, nx, costs, ql, ok, cell);
+            for ((((&c, &cost), &[total, l]), &ok), xn) in controls
+                .iter()
+                .zip(costs.iter())
+                .zip(ql.iter())
+                .zip(ok.iter())
+                .zip(xs.chunks_exact_mut(nx))
+            {
+                if ok {
+                    sel.take_total::<LS>(env.cap, c, total, l, dpm);
+                } else {
+                    // The rare paths (an infeasible or NaN cost, a next state outside the grid
+                    // or NaN, the renormalised-corner fallback), from the start.
+                    sel.consider::<M, N, LS>(env, next, c, Some(cost), xn, cell, nan, node, dpm);
+                }
+            }
+        }
+    } else if M::STEP_BLOCKS {
         for controls in env.feasible.chunks(BLOCK) {
             let n = controls.len();
             let (Some(xs), Some(costs)) = (block.xn.get_mut(..n * nx), block.costs.get_mut(..n))
@@ -1450,13 +1779,31 @@ impl Selection {
         node: usize,
         dpm: bool,
     ) {
-        let ci = c as usize;
-        let cost = match cost {
+        let Some(cost) = self.feasible_cost(env, c, cost, nan, node, dpm) else {
+            return;
+        };
+        let value = next.eval::<LS>(xn, cell);
+        self.take::<M, N, LS>(env, next, c, cost, value, xn, cell, nan, node, dpm);
+    }
+
+    /// The stage cost of control `c` if it is feasible; records a NaN, and DPM's level of a
+    /// model-infeasible control, otherwise.
+    #[inline(always)]
+    fn feasible_cost<M: Model>(
+        &mut self,
+        env: &StageEnv<'_, M>,
+        c: u32,
+        cost: Option<f64>,
+        nan: &mut Option<NanInfo>,
+        node: usize,
+        dpm: bool,
+    ) -> Option<f64> {
+        match cost {
             Some(cost) if is_bad(cost) => {
-                record_nan(nan, node, ci, NanOutput::Cost, cost);
-                return;
+                record_nan(nan, node, c as usize, NanOutput::Cost, cost);
+                None
             }
-            Some(cost) if cost < f64::INFINITY => cost,
+            Some(cost) if cost < f64::INFINITY => Some(cost),
             _ => {
                 // DPM: a model-infeasible control has the level MyInf.
                 if dpm && env.cap < self.min_l {
@@ -1464,10 +1811,29 @@ impl Selection {
                     self.arg_l = c;
                     self.val_l = env.cap;
                 }
-                return;
+                None
             }
-        };
-        let (vn, ln) = match next.eval::<LS>(xn, cell) {
+        }
+    }
+
+    /// Control `c` of feasible stage cost `cost`, whose next state `xn` has `value`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn take<M: Model, N: NextValue, const LS: bool>(
+        &mut self,
+        env: &StageEnv<'_, M>,
+        next: &N,
+        c: u32,
+        cost: f64,
+        value: Next,
+        xn: &mut [f64],
+        cell: &mut Cell,
+        nan: &mut Option<NanInfo>,
+        node: usize,
+        dpm: bool,
+    ) {
+        let ci = c as usize;
+        let (vn, ln) = match value {
             Next::Value(v, l) => (v, l),
             Next::Outside => {
                 // DPM: infeasible for the cost, but its level is looked up clamped.
@@ -1490,10 +1856,16 @@ impl Selection {
                 return;
             }
         };
-        let total = cost + vn;
+        self.take_total::<LS>(env.cap, c, cost + vn, ln, dpm);
+    }
+
+    /// Control `c` of total `total` (its feasible stage cost plus the next value) and next
+    /// level `ln`.
+    #[inline(always)]
+    fn take_total<const LS: bool>(&mut self, cap: f64, c: u32, total: f64, ln: f64, dpm: bool) {
         if dpm {
             // DPM: the minimum over all controls of Q cut at MyInf, first minimum on ties.
-            let q = total.min(env.cap);
+            let q = total.min(cap);
             if q < self.best {
                 self.best = q;
                 self.arg = c;
@@ -1504,21 +1876,30 @@ impl Selection {
                 self.val_l = total;
             }
         } else if LS {
-            if total == f64::INFINITY {
-                return;
-            }
-            if ln <= 0.0 && total < self.best {
+            // A cheaper control that keeps the target reachable: branch-free (the two tests
+            // disagree often); one closer to the target than any before: rare.
+            if total < self.best && ln <= 0.0 {
                 self.best = total;
                 self.arg = c;
             }
             if ln < self.min_l {
-                self.min_l = ln;
-                self.arg_l = c;
-                self.val_l = total;
+                self.approach(total, ln, c);
             }
         } else if total < self.best {
             self.best = total;
             self.arg = c;
+        }
+    }
+
+    /// The level set's update for a control closer to the target than any before (if its cost
+    /// is finite). Out of line, so that the common case of [`Selection::take`] stays short.
+    #[cold]
+    #[inline(never)]
+    fn approach(&mut self, total: f64, ln: f64, c: u32) {
+        if total < f64::INFINITY {
+            self.min_l = ln;
+            self.arg_l = c;
+            self.val_l = total;
         }
     }
 
