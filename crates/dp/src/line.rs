@@ -3,8 +3,8 @@
 //! interpolates towards them.
 
 use crate::grid::{AxisLoc, Cell};
-use crate::solver::{Controls, Next, NextValue};
-use crate::{LineMethod, Model};
+use crate::solver::{BLOCK, Controls, Next, NextValue};
+use crate::{ControlBlock, LineMethod, Model};
 
 /// One side of the boundary line at one stage.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -47,6 +47,9 @@ pub(crate) struct LineStage {
     pub(crate) hi_node: Option<(usize, f64)>,
     /// How far (state units) a state may lie outside a line and still count as on it.
     pub(crate) tol: f64,
+    /// States strictly between these two take the ordinary interpolation (the common case,
+    /// decided by two compares): set by [`LineStage::set_nodes`]; an empty interval before.
+    pub(crate) inner: (f64, f64),
 }
 
 impl LineStage {
@@ -68,9 +71,24 @@ impl LineStage {
         if lo < hi {
             self.lo_node = Some((lo, pts[lo]));
             self.hi_node = Some((hi - 1, pts[hi - 1]));
+            // Strictly above the lower line and its first node inside, strictly below the
+            // upper line and its last node inside: [`LineStage::corners`] is `None` there.
+            self.inner = (
+                if self.lower.active {
+                    self.lower.state.max(pts[lo])
+                } else {
+                    f64::NEG_INFINITY
+                },
+                if self.upper.active {
+                    self.upper.state.min(pts[hi - 1])
+                } else {
+                    f64::INFINITY
+                },
+            );
         } else {
             self.lo_node = None;
             self.hi_node = None;
+            self.inner = (0.0, 0.0);
         }
     }
 
@@ -110,6 +128,15 @@ impl LineStage {
     /// the ordinary interpolation between nodes inside applies.
     #[inline(always)]
     pub(crate) fn value(&self, v: &[f64], x: f64) -> Result<Option<f64>, ()> {
+        if x > self.inner.0 && x < self.inner.1 {
+            return Ok(None);
+        }
+        self.value_near_lines(v, x)
+    }
+
+    /// [`LineStage::value`] outside its inner interval (and for NaN).
+    #[inline(never)]
+    fn value_near_lines(&self, v: &[f64], x: f64) -> Result<Option<f64>, ()> {
         if (self.lower.active && x < self.lower.state - self.tol)
             || (self.upper.active && x > self.upper.state + self.tol)
         {
@@ -266,12 +293,42 @@ impl<M: Model> LineEnv<'_, M> {
     /// for the lower line, smallest for the upper), with its next state and cost.
     fn extreme(&self, x: f64, lower: bool) -> Option<(f64, usize, f64)> {
         let mut best: Option<(f64, usize, f64)> = None;
-        for &c in &self.controls.feasible {
-            let ci = c as usize;
-            if let Some((xn, g)) = self.step(x, ci) {
-                let better = best.is_none_or(|(bn, _, _)| if lower { xn > bn } else { xn < bn });
-                if better {
-                    best = Some((xn, ci, g));
+        let mut take = |xn: f64, ci: usize, g: f64| {
+            let better = best.is_none_or(|(bn, _, _)| if lower { xn > bn } else { xn < bn });
+            if better {
+                best = Some((xn, ci, g));
+            }
+        };
+        if M::STEP_BLOCKS {
+            // The model's blocks share its state-only terms between the controls (the same
+            // bits as `step`, by the contract of `step_block`); the reachability lines call
+            // this some 30 times per line and stage.
+            let (mut xs, mut costs) = ([f64::NAN; BLOCK], [f64::INFINITY; BLOCK]);
+            for controls in self.controls.feasible.chunks(BLOCK) {
+                let n = controls.len();
+                let (Some(xs), Some(costs)) = (xs.get_mut(..n), costs.get_mut(..n)) else {
+                    break;
+                };
+                let block = ControlBlock::of_stage(
+                    controls,
+                    &self.controls.u,
+                    self.nu,
+                    &self.controls.data,
+                );
+                self.model
+                    .step_block(self.stage, &[x], self.input, &block, xs, costs);
+                for ((&c, &xn), &g) in controls.iter().zip(xs.iter()).zip(costs.iter()) {
+                    // As `step`: a feasible control has a finite cost and next state.
+                    if g.is_finite() && xn.is_finite() {
+                        take(xn, c as usize, g);
+                    }
+                }
+            }
+        } else {
+            for &c in &self.controls.feasible {
+                let ci = c as usize;
+                if let Some((xn, g)) = self.step(x, ci) {
+                    take(xn, ci, g);
                 }
             }
         }

@@ -629,6 +629,7 @@ impl<M: Model> Solver<M> {
             lo_node: None,
             hi_node: None,
             tol: b.tolerance_and_cap().0,
+            inner: (0.0, 0.0),
         };
         self.set_line(h, line);
         Ok(())
@@ -659,6 +660,7 @@ impl<M: Model> Solver<M> {
             lo_node: None,
             hi_node: None,
             tol: next.tol,
+            inner: (0.0, 0.0),
         };
         self.lines.unconverged += unconverged;
         self.set_line(k, line);
