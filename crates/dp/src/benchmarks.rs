@@ -1,7 +1,7 @@
 //! Reference problems with known answers, for validating the engine and comparing it with DPM
 //! and DynaProg.
 
-use crate::{Axis, DpError, Model, Problem, TargetBox};
+use crate::{Axis, ControlBlock, DpError, Model, Problem, TargetBox};
 
 /// The two-tank benchmark of Elbert, Ebbesen & Guzzella (2013), as shipped with DPM
 /// (`twostatesys.m`) and DynaProg (`example_two_tanks.m`).
@@ -11,6 +11,11 @@ use crate::{Axis, DpError, Model, Problem, TargetBox};
 /// `x_i' = e^(-ts/2) x_i + 2 (1 - e^(-ts/2)) inflow_i`. Stage cost `(u1 + 0.1 |u2 - 0.5|) ts`.
 /// From `x(0) = 0`, both tanks must end in `[0.5, 1]` after 2 s ([`TwoTanks::target`]); the
 /// optimum is `2 ln 2` ([`TwoTanks::OPTIMUM`]).
+///
+/// The model is split as DPM's and DynaProg's are: the inflows and cost per control in
+/// [`Model::prepare`], and the decay `e^(-ts/2) x_i`, which depends on the state only, once
+/// per block of controls in [`Model::step_block`] ([`Model::STEP_BLOCKS`]); `step` gives the
+/// same bits.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TwoTanks {
     decay: f64,
@@ -93,5 +98,30 @@ impl Model for TwoTanks {
         x_next[0] = self.decay * x[0] + data.in1;
         x_next[1] = self.decay * x[1] + data.in2;
         Some(data.cost)
+    }
+
+    // The tanks' decay depends on the state only: once per block, not once per control.
+    const STEP_BLOCKS: bool = true;
+
+    fn step_block(
+        &self,
+        _stage: usize,
+        x: &[f64],
+        _input: &(),
+        controls: &ControlBlock<'_, Inflow>,
+        x_next: &mut [f64],
+        costs: &mut [f64],
+    ) {
+        // The same products and sums as `step`, bit for bit.
+        let (d1, d2) = (self.decay * x[0], self.decay * x[1]);
+        for ((data, xn), cost) in controls
+            .stage_data()
+            .zip(x_next.chunks_exact_mut(2))
+            .zip(costs.iter_mut())
+        {
+            xn[0] = d1 + data.in1;
+            xn[1] = d2 + data.in2;
+            *cost = data.cost;
+        }
     }
 }

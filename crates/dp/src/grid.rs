@@ -338,23 +338,19 @@ impl<const D: usize> SmallLocator for UniformAxes<D> {
         const ROUND: f64 = 6_755_399_441_055_744.0;
         let xs: &[f64; D] = x.get(..D)?.try_into().ok()?;
         let t: [f64; D] = std::array::from_fn(|j| (xs[j] - self.lo[j]) * self.inv_h[j]);
-        let mut inside = true;
-        for (&tj, &hi) in t.iter().zip(&self.last_tol) {
-            // `&`, not `&&`: no early exit.
-            inside &= (tj >= -TOL) & (tj <= hi);
-        }
-        if !inside {
-            return None;
-        }
-        // floor(t), exactly: the nearest integer, less one where it lies above.
+        // floor(t), exactly: the nearest integer, less one where it lies above (for any `t`,
+        // so that one test below covers both conditions; garbage where `t` is outside, and
+        // then unused).
         let y: [f64; D] = std::array::from_fn(|j| t[j] + ROUND);
         let r: [f64; D] = std::array::from_fn(|j| y[j] - ROUND);
         let down: [bool; D] = std::array::from_fn(|j| r[j] > t[j]);
         // `r - 0` is `r`: the subtraction of a mask-selected one is the branch-free floor.
         let f: [f64; D] = std::array::from_fn(|j| t[j] - (r[j] - if down[j] { 1.0 } else { 0.0 }));
+        // Every axis inside the grid and strictly inside its cell; `&`, not `&&`: no early
+        // exit. Outside, NaN or on a node, `locate` decides.
         let mut mid = true;
-        for fj in f {
-            mid &= (fj - 0.5).abs() < 0.5 - TOL;
+        for ((&tj, &hi), fj) in t.iter().zip(&self.last_tol).zip(f) {
+            mid &= (tj >= -TOL) & (tj <= hi) & ((fj - 0.5).abs() < 0.5 - TOL);
         }
         if !mid {
             return self

@@ -1204,6 +1204,8 @@ pub(crate) trait NextValue: Sync {
     /// cost in `costs` is finite: where it is a [`Next::Value`] that needs no
     /// [`NextValue::settle`], the total `cost + value` and the level into `ql` and `true`
     /// into `ok`; elsewhere `false` (the selection takes those few from the start, in order).
+    /// The interleaved level-set block (our level set only) may also pass an infeasible
+    /// `+inf` cost with its `+inf` total, which that selection never takes.
     #[inline(always)]
     fn eval_raw_block<const LS: bool>(
         &self,
@@ -1314,14 +1316,15 @@ impl<'a, L> InterpNext<'a, L> {
     {
         let total = |xn: &[f64], cost: f64, o: &mut [f64; 2]| {
             match locator.interp_pair_inside(self.locs, self.coords, pairs, xn) {
-                // `cost - cost` is 0 exactly for a finite cost (NaN otherwise): one compare.
-                #[allow(clippy::eq_op)]
-                Some([v, l])
-                    if cost - cost == 0.0
-                        && !(RN && (v == f64::INFINITY || l == f64::INFINITY)) =>
-                {
-                    *o = [cost + v, l];
-                    true
+                Some([v, l]) if !(RN && (v == f64::INFINITY || l == f64::INFINITY)) => {
+                    // `v` is finite or `+inf` (the tables hold no NaN and no `-inf`, and the
+                    // fast path's weights are positive), so the total is NaN or `-inf` exactly
+                    // where the cost is (the model's bugs, for the selection to report); an
+                    // infeasible `+inf` cost gives a `+inf` total, which our level set's
+                    // selection never takes, as if it were skipped: one compare.
+                    let total = cost + v;
+                    *o = [total, l];
+                    total > f64::NEG_INFINITY
                 }
                 _ => false,
             }

@@ -128,3 +128,67 @@ fn a_control_block_checks_its_tables() {
     assert_eq!(block.stage_data().count(), 2);
     assert_eq!(block.len(), 2);
 }
+
+/// The two tanks stepped one control at a time: the benchmark's `step` alone, without its own
+/// `step_block`.
+struct Plain(TwoTanks);
+
+impl Model for Plain {
+    type Input = ();
+    type StageData = Inflow;
+    fn prepare(&self, k: usize, u: &[f64], w: &(), d: &mut Inflow) -> bool {
+        self.0.prepare(k, u, w, d)
+    }
+    fn step(
+        &self,
+        k: usize,
+        x: &[f64],
+        u: &[f64],
+        w: &(),
+        d: &Inflow,
+        xn: &mut [f64],
+    ) -> Option<f64> {
+        self.0.step(k, x, u, w, d, xn)
+    }
+}
+
+#[test]
+fn the_benchmarks_own_blocks_give_its_steps_bits() {
+    let target = TwoTanks::target();
+    for (constraint, settings) in [
+        (
+            FinalConstraint::LevelSet(target.clone()),
+            Settings::default(),
+        ),
+        (
+            FinalConstraint::LevelSet(target.clone()),
+            Settings::dpm(2.0),
+        ),
+        (FinalConstraint::Hard(target.clone()), Settings::dpm(2.0)),
+    ] {
+        let m = TwoTanks::new(0.05);
+        let plain = solve(&Plain(m), constraint.clone(), settings.clone());
+        let own = solve(&m, constraint, settings);
+        assert_eq!(plain, own);
+        assert!(plain.0.iter().any(|&v| f64::from_bits(v).is_finite()));
+    }
+    // And directly, at a state off the grid, for every control of a partial block.
+    let m = TwoTanks::default();
+    let (u, mut data) = ([0.0, 0.3, 0.7, 1.0, 1.0, 0.2], [Inflow::default(); 3]);
+    for (c, d) in data.iter_mut().enumerate() {
+        assert!(m.prepare(0, &u[2 * c..2 * c + 2], &(), d));
+    }
+    let block = ControlBlock::new(&[2, 0, 1], &u, 2, &data).unwrap();
+    let x = [0.123_456_789, 0.987_654_321];
+    let (mut xs, mut costs) = ([0.0; 6], [0.0; 3]);
+    m.step_block(0, &x, &(), &block, &mut xs, &mut costs);
+    for (j, (uc, d)) in block.iter().enumerate() {
+        let mut xn = [0.0; 2];
+        let cost = m.step(0, &x, uc, &(), d, &mut xn).unwrap();
+        assert_eq!(cost.to_bits(), costs[j].to_bits());
+        assert_eq!(
+            xn.map(f64::to_bits),
+            [xs[2 * j].to_bits(), xs[2 * j + 1].to_bits()]
+        );
+    }
+}
