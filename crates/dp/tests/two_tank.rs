@@ -39,7 +39,7 @@ fn level_set_beats_penalties_on_the_coarse_grid() {
     let optimum = TwoTanks::OPTIMUM;
     // Half the benchmark's resolution (26 × 26 states, 11 × 11 controls, 200 stages: 16 million
     // evaluations per method) keeps the test fast; the 51 × 51 / 21 × 21 benchmark grid itself
-    // runs in `benches/two_tank.rs` and `examples/two_tank.rs`.
+    // runs in `benches/two_tank.rs` and `examples/two_tank/main.rs`.
     let (n, m) = (26, 11);
     let par = Settings {
         threads: Some(2),

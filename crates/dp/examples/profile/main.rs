@@ -9,27 +9,36 @@
 //! ```
 //!
 //! `two_tank STAGES THREADS` solves the two-tank benchmark (51² × 21²) with the level set;
-//! `hev METHOD` solves DPM's HEV example once with one of the benchmark's methods
-//! (`level_set`, `dpm_level_set`, `dpm_basic`, `dpm_boundary_line_moving`,
-//! `boundary_line_reachability_moving`) and runs its forward pass.
+//! `hev METHOD` solves DPM's HEV example once with one of its methods (a key of
+//! `dpm_hev/methods.rs`: `level_set`, `dpm_level_set`, `dpm_basic`, `dpm_boundary_line_moving`,
+//! `boundary_line_reachability_moving`, ...) and runs its forward pass.
 //!
-//! `digest` solves both problems with every final-constraint method and prints, per method, a
+//! `digest` solves both problems with every method of their lists (`two_tank/cases.rs`,
+//! `dpm_hev/methods.rs`) and prints, per method, a
 //! hash of the bits of every stored table (values, levels, policy) and of the simulated
 //! trajectory: two builds of the engine that print the same lines give the same results, bit
 //! for bit.
 
+#[path = "../two_tank/cases.rs"]
+#[allow(dead_code, reason = "the labels are the two_tank example's")]
+mod cases;
+#[path = "../dpm_hev/methods.rs"]
+#[allow(dead_code, reason = "the labels are the dpm_hev example's")]
+mod methods;
 #[path = "../dpm_hev/model.rs"]
 #[allow(dead_code, unreachable_pub)]
 mod model;
 
 use std::error::Error;
 
+use cases::cases;
 use lifedrive_dp::benchmarks::TwoTanks;
 use lifedrive_dp::{
-    BoundaryLine, FinalConstraint, ForwardMode, Infeasibility, InfiniteCorners, LineGrid,
-    LineMethod, Model, NoTerminalCost, Problem, Settings, Solution, Solver, TerminalCost,
+    FinalConstraint, ForwardMode, Model, NoTerminalCost, Problem, Settings, Solution, Solver,
+    TerminalCost,
 };
-use model::{Hev, SOC0, jn1015, problem, target};
+use methods::methods;
+use model::{Hev, SOC0, jn1015, problem};
 
 fn main() -> Result<(), Box<dyn Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -51,50 +60,21 @@ fn main() -> Result<(), Box<dyn Error>> {
             println!("{} evaluations", sol.report().evaluations);
         }
         Some("hev") => {
-            let (constraint, settings, mode) = match arg(1).unwrap_or("level_set") {
-                "level_set" => (
-                    FinalConstraint::LevelSet(target()),
-                    Settings::default(),
-                    ForwardMode::ValueBased,
-                ),
-                "dpm_level_set" => (
-                    FinalConstraint::LevelSet(target()),
-                    Settings::dpm(1000.0),
-                    ForwardMode::ValueBased,
-                ),
-                "dpm_basic" => (
-                    FinalConstraint::Hard(target()),
-                    Settings::dpm(1000.0),
-                    ForwardMode::InterpolatedPolicy,
-                ),
-                "dpm_boundary_line_moving" => (
-                    FinalConstraint::BoundaryLine(BoundaryLine::dpm(target())),
-                    Settings::dpm(1000.0),
-                    ForwardMode::InterpolatedPolicy,
-                ),
-                "boundary_line_reachability_moving" => (
-                    FinalConstraint::BoundaryLine(BoundaryLine {
-                        lines: LineMethod::Reachability {
-                            tolerance: 1e-8,
-                            max_iterations: 40,
-                        },
-                        ..BoundaryLine::dpm(target())
-                    }),
-                    Settings::default(),
-                    ForwardMode::ValueBased,
-                ),
-                other => return Err(format!("unknown HEV method {other}").into()),
-            };
+            let key = arg(1).unwrap_or("level_set");
+            let method = methods()
+                .into_iter()
+                .find(|m| m.key == key)
+                .ok_or_else(|| format!("unknown HEV method {key}"))?;
             let cycle = jn1015();
             let p = problem(61, 21)?
-                .with_final_constraint(constraint)?
+                .with_final_constraint(method.constraint)?
                 .with_settings(Settings {
                     threads: Some(1),
-                    ..settings
+                    ..method.settings
                 })?;
             let mut solver = Solver::<Hev>::new(p, cycle.len())?;
             let mut sol = solver.solve(&Hev, &cycle, &NoTerminalCost)?;
-            let t = sol.simulate(&[SOC0], mode)?;
+            let t = sol.simulate(&[SOC0], method.forward)?;
             println!("{:?}, cost {}", t.status(), t.total_cost());
         }
         Some("digest") => digest()?,
@@ -186,180 +166,32 @@ fn digest_case<M: Model>(
 
 /// Every method on the two-tank benchmark and on DPM's HEV example.
 fn digest() -> Result<(), Box<dyn Error>> {
-    let tt = TwoTanks::default();
-    let tt_target = TwoTanks::target();
-    let gn = |x: &[f64]| (0.5 - x[0]).max(0.0) + (0.5 - x[1]).max(0.0);
-    let none = NoTerminalCost;
-    let renormalise = Settings {
-        infinite_corners: InfiniteCorners::Renormalise,
-        ..Settings::default()
-    };
-    let finite = Settings {
-        infeasibility: Infeasibility::Finite { penalty: 1e4 },
-        ..Settings::default()
-    };
     let inputs = [(); 200];
-    let (vb, ip) = (ForwardMode::ValueBased, ForwardMode::InterpolatedPolicy);
-    let tt_cases: [(
-        &str,
-        FinalConstraint,
-        Settings,
-        &dyn TerminalCost,
-        ForwardMode,
-    ); 7] = [
-        (
-            "two_tank level set",
-            FinalConstraint::LevelSet(tt_target.clone()),
-            Settings::default(),
-            &none,
-            vb,
-        ),
-        (
-            "two_tank level set, renormalised",
-            FinalConstraint::LevelSet(tt_target.clone()),
-            renormalise.clone(),
-            &none,
-            vb,
-        ),
-        (
-            "two_tank DPM level set, gN",
-            FinalConstraint::LevelSet(tt_target.clone()),
-            Settings::dpm(2.0),
-            &gn,
-            vb,
-        ),
-        (
-            "two_tank DPM basic",
-            FinalConstraint::Hard(tt_target.clone()),
-            Settings::dpm(2.0),
-            &none,
-            ip,
-        ),
-        (
-            "two_tank hard, finite 1e4",
-            FinalConstraint::Hard(tt_target.clone()),
-            finite,
-            &none,
-            vb,
-        ),
-        (
-            "two_tank hard, renormalised",
-            FinalConstraint::Hard(tt_target.clone()),
-            renormalise.clone(),
-            &none,
-            vb,
-        ),
-        (
-            "two_tank penalty 10",
-            FinalConstraint::Penalty {
-                target: tt_target.clone(),
-                weights: vec![10.0, 10.0],
-            },
-            Settings::default(),
-            &none,
-            ForwardMode::PolicyBased,
-        ),
-    ];
-    for (name, constraint, settings, terminal, mode) in tt_cases {
-        let p = TwoTanks::problem(51, 21)?;
+    for case in cases() {
         digest_case(
-            name,
-            p,
-            constraint,
-            settings,
-            &tt,
+            &format!("two_tank {}", case.key),
+            TwoTanks::problem(51, 21)?,
+            case.constraint.clone(),
+            case.settings.clone(),
+            &TwoTanks::default(),
             &inputs,
-            terminal,
+            case.terminal(),
             &[0.0, 0.0],
-            mode,
+            case.forward,
         )?;
     }
     let cycle = jn1015();
-    let reach = LineMethod::Reachability {
-        tolerance: 1e-8,
-        max_iterations: 40,
-    };
-    let fixed = BoundaryLine {
-        grid: LineGrid::Fixed,
-        ..BoundaryLine::dpm(target())
-    };
-    let hev_cases = [
-        (
-            "hev level set",
-            FinalConstraint::LevelSet(target()),
-            Settings::default(),
-            vb,
-        ),
-        (
-            "hev level set, renormalised",
-            FinalConstraint::LevelSet(target()),
-            renormalise,
-            vb,
-        ),
-        (
-            "hev DPM level set",
-            FinalConstraint::LevelSet(target()),
-            Settings::dpm(1000.0),
-            vb,
-        ),
-        (
-            "hev DPM basic",
-            FinalConstraint::Hard(target()),
-            Settings::dpm(1000.0),
-            ip,
-        ),
-        (
-            "hev DPM basic, value-based",
-            FinalConstraint::Hard(target()),
-            Settings::dpm(1000.0),
-            vb,
-        ),
-        (
-            "hev DPM boundary line moving",
-            FinalConstraint::BoundaryLine(BoundaryLine::dpm(target())),
-            Settings::dpm(1000.0),
-            ip,
-        ),
-        (
-            "hev DPM boundary line fixed",
-            FinalConstraint::BoundaryLine(fixed.clone()),
-            Settings::dpm(1000.0),
-            ip,
-        ),
-        (
-            "hev boundary line reachability moving",
-            FinalConstraint::BoundaryLine(BoundaryLine {
-                lines: reach,
-                ..BoundaryLine::dpm(target())
-            }),
-            Settings::default(),
-            vb,
-        ),
-        (
-            "hev boundary line fixed",
-            FinalConstraint::BoundaryLine(fixed),
-            Settings::default(),
-            vb,
-        ),
-        (
-            "hev hard, true infinity",
-            FinalConstraint::Hard(target()),
-            Settings::default(),
-            vb,
-        ),
-    ];
-    for (name, constraint, settings, mode) in hev_cases {
-        let p = problem(61, 21)?;
+    for method in methods() {
         digest_case(
-            name,
-            p,
-            constraint,
-            settings,
+            &format!("hev {}", method.key),
+            problem(61, 21)?,
+            method.constraint,
+            method.settings,
             &Hev,
             &cycle,
             &NoTerminalCost,
             &[SOC0],
-            mode,
+            method.forward,
         )?;
     }
     Ok(())
