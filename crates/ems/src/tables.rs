@@ -967,10 +967,23 @@ impl<'a> StageBuilder<'a> {
             // Which limits cut the stage's front: a control some weight might have chosen.
             mark_pareto(&mut out.entries, n, &mut self.scratch);
             out.limit_bound = 0;
-            for e in out.entries.iter_mut() {
+            for e in out.entries.iter() {
                 if e.pareto {
                     out.limit_bound |= e.over_limits;
                 }
+            }
+            if out.limit_bound == 0 {
+                // No limit cut the front: the controls `apply_limits` makes infeasible are all
+                // off it, and a front (a strict partial order's maximal elements) does not
+                // change when dominated members leave, so the first pass's marks are the
+                // second's. (With no front member over a limit some control is admissible.)
+                let shortfall = self.apply_limits(out);
+                debug_assert!(shortfall.is_none());
+                debug_assert!(out.entries.iter().all(|e| !e.pareto || e.is_feasible()));
+                return None;
+            }
+            // A limit cut the front: it is marked again once the limits are applied.
+            for e in out.entries.iter_mut() {
                 e.pareto = false;
             }
             if let Some(shortfall) = self.apply_limits(out) {

@@ -501,6 +501,8 @@ struct PathAtSpeed<'a> {
     gear_loss_nm: Vec<f64>,
     /// `y_j - T_loss,j` on the gear axis, strictly increasing (validated).
     gear_net_nm: Vec<f64>,
+    /// Segments per N m of `gear_net_nm`'s span: [`PathAtSpeed::invert`]'s first guess.
+    gear_net_density: f64,
 }
 
 impl<'a> PathAtSpeed<'a> {
@@ -522,6 +524,7 @@ impl<'a> PathAtSpeed<'a> {
             gear_axis: Axis::new(gear.loss_torque_nm().y()),
             gear_loss_nm: Vec::new(),
             gear_net_nm: Vec::new(),
+            gear_net_density: 0.0,
         }
     }
 
@@ -558,6 +561,12 @@ impl<'a> PathAtSpeed<'a> {
         self.gear_net_nm.clear();
         self.gear_net_nm
             .extend(map.y().iter().zip(&self.gear_loss_nm).map(|(t, l)| t - l));
+        let g = &self.gear_net_nm;
+        // A strictly increasing row of at least two nodes (validated): a positive span.
+        self.gear_net_density = match (g.first(), g.last()) {
+            (Some(&first), Some(&last)) if last > first => (g.len() - 1) as f64 / (last - first),
+            _ => 0.0,
+        };
     }
 
     /// The machine point for `torque_nm`, whose place on the machine map's
@@ -604,9 +613,28 @@ impl<'a> PathAtSpeed<'a> {
         if u > g[n - 1] {
             return (u + (y[n - 1] - g[n - 1]), (n - 2, 1.0));
         }
-        let j = segment(g, u);
+        let j = self.net_segment(u);
         let t = (u - g[j]) / (g[j + 1] - g[j]);
         (lerp(y[j], y[j + 1], t), (j, t))
+    }
+
+    /// [`segment`] of `u` on `gear_net_nm` (the same index): a guess from the row's mean node
+    /// spacing, corrected by walking (a row of nearly uniform spacing, as a gear's net torque
+    /// is, needs a step or two).
+    #[inline]
+    fn net_segment(&self, u: f64) -> usize {
+        let g = &self.gear_net_nm[..];
+        let last = g.len() - 2;
+        // A saturating cast: a NaN or negative guess is 0, as `segment` gives for NaN.
+        let mut j = (((u - g[0]) * self.gear_net_density) as usize).min(last);
+        while j < last && g[j + 1] <= u {
+            j += 1;
+        }
+        while j > 0 && g[j] > u {
+            j -= 1;
+        }
+        debug_assert_eq!(j, segment(g, u));
+        j
     }
 }
 
