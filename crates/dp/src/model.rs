@@ -38,6 +38,20 @@ pub trait Model: Sync {
         true
     }
 
+    /// The only controls of stage `stage` that [`Model::prepare`] can accept, if the model knows
+    /// them without preparing each (a table that marks its useful controls): their indices in
+    /// the stage's control grid (the grid's order, the last control axis fastest; for one
+    /// categorical axis, the value's position), strictly increasing. The engine then prepares
+    /// these only and takes every other control as refused, which gives the same solve as
+    /// `None` when every control `prepare` accepts is listed.
+    ///
+    /// The default `None` prepares every control; a list that is not strictly increasing or
+    /// names a control past the grid is ignored (every control is prepared).
+    fn candidate_controls<'a>(&self, stage: usize, input: &'a Self::Input) -> Option<&'a [u32]> {
+        let _ = (stage, input);
+        None
+    }
+
     /// The state-dependent part: write the next state into `x_next` and return the stage cost, or
     /// `None` if `(x, u)` is infeasible at this stage.
     ///

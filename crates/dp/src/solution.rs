@@ -983,7 +983,7 @@ impl<'a, M: Model> Solution<'a, M> {
         )?;
         if all {
             let nu = s.shape.nu;
-            prepare_all(&mut s.controls, self.model, k, input, nu, false, None);
+            let _ = prepare_all(&mut s.controls, self.model, k, input, nu, false, None);
             s.controls.prepared = Some(k);
         } else {
             s.controls.prepared = None;

@@ -524,7 +524,7 @@ impl<M: Model> Solver<M> {
             )?;
             let par_prep = self.problem.settings.threads != Some(1)
                 && self.shape.n_controls >= self.problem.settings.parallel_min_controls;
-            prepare_all(
+            let calls = prepare_all(
                 &mut self.controls,
                 model,
                 k,
@@ -534,7 +534,7 @@ impl<M: Model> Solver<M> {
                 self.pool.as_ref(),
             );
             self.controls.prepared = Some(k);
-            prepare_calls += self.shape.n_controls as u64;
+            prepare_calls += calls as u64;
             if self.problem.constraint.boundary_line().is_some() {
                 self.stage_lines(model, k, input);
             }
@@ -986,7 +986,8 @@ pub(crate) fn build_controls<M: Model>(
     Ok(())
 }
 
-/// Calls [`Model::prepare`] for every control of stage `k` and lists the feasible ones.
+/// Calls [`Model::prepare`] for every control of stage `k` (or only for the model's
+/// [`Model::candidate_controls`]) and lists the feasible ones; the number of `prepare` calls.
 pub(crate) fn prepare_all<M: Model>(
     c: &mut Controls<M::StageData>,
     model: &M,
@@ -995,7 +996,12 @@ pub(crate) fn prepare_all<M: Model>(
     nu: usize,
     parallel: bool,
     pool: Option<&rayon::ThreadPool>,
-) {
+) -> usize {
+    if let Some(only) = model.candidate_controls(k, input)
+        && prepare_listed(c, model, k, input, nu, only)
+    {
+        return only.len();
+    }
     let u = &c.u;
     let prep = |(ci, (d, ok)): (usize, (&mut M::StageData, &mut bool))| {
         *ok = model.prepare(k, &u[ci * nu..ci * nu + nu], input, d);
@@ -1029,6 +1035,35 @@ pub(crate) fn prepare_all<M: Model>(
             .filter(|&(_, &ok)| ok)
             .map(|(i, _)| i as u32),
     );
+    c.ok.len()
+}
+
+/// [`prepare_all`] for the listed controls only, the others refused; `false` (nothing done) for
+/// a list that is not strictly increasing or names a control past the grid.
+fn prepare_listed<M: Model>(
+    c: &mut Controls<M::StageData>,
+    model: &M,
+    k: usize,
+    input: &M::Input,
+    nu: usize,
+    only: &[u32],
+) -> bool {
+    let n = c.ok.len();
+    let increasing = only.windows(2).all(|w| w[0] < w[1]);
+    if !increasing || only.last().is_some_and(|&i| i as usize >= n) {
+        return false;
+    }
+    c.ok.fill(false);
+    c.feasible.clear();
+    for &i in only {
+        let ci = i as usize;
+        let ok = model.prepare(k, &c.u[ci * nu..ci * nu + nu], input, &mut c.data[ci]);
+        c.ok[ci] = ok;
+        if ok {
+            c.feasible.push(i);
+        }
+    }
+    true
 }
 
 /// Everything the per-node minimisation of one stage needs.

@@ -94,6 +94,16 @@ impl Model for Stepwise {
         true
     }
 
+    /// The stage's Pareto controls, the only ones `prepare` accepts (the control index is the
+    /// categorical axis' position).
+    #[inline]
+    fn candidate_controls<'a>(&self, _stage: usize, w: &'a Stage) -> Option<&'a [u32]> {
+        let front = w.pareto_controls();
+        debug_assert!(front.is_none_or(|f| f.iter().copied().eq((0..w.entries.len() as u32)
+            .filter(|&c| w.entries[c as usize].pareto))));
+        front
+    }
+
     #[inline]
     fn step(
         &self,

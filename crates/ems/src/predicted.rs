@@ -7,7 +7,7 @@ use lifedrive_powertrain::{Vehicle, WheelRequest};
 use crate::EmsError;
 use crate::ems::Ems;
 use crate::settings::{Prediction, ScenarioGap, SpeedPrediction, StageScenarios};
-use crate::tables::{HeldSpeed, Stage, StageBuilder, StageTables, mark_pareto};
+use crate::tables::{HeldSpeed, Stage, StageBuilder, StageTables};
 
 /// Predicts the horizon's stages, tables included.
 ///
@@ -239,6 +239,7 @@ fn fill_predicted(
 
 /// Marks every control of `stage` infeasible.
 fn infeasible(stage: &mut Stage) {
+    stage.forget_front();
     stage
         .entries
         .iter_mut()
@@ -429,7 +430,7 @@ fn expect_stage(
     }
     // Controls: neutral, then n per gear.
     let n = stage.entries.len().saturating_sub(1) / 2;
-    mark_pareto(&mut stage.entries, n, pareto);
+    stage.mark_front(n, pareto);
 }
 
 /// The spread (root-mean-square) of the forecast error of the increment `v_i - v_{i-1}` of

@@ -214,6 +214,11 @@ pub struct Stage {
     /// step driven under [`crate::OnUnfollowable::Drive`], the request's torque less the most
     /// the powertrain delivers (then [`Stage::request`] is the delivered one).
     pub undelivered_nm: f64,
+    /// The controls marked [`Entry::pareto`], ascending, when `front_indexed`.
+    pub(crate) front: Vec<u32>,
+    /// Whether `front` lists the marks (set where the builders mark them, cleared where they
+    /// rewrite the entries).
+    pub(crate) front_indexed: bool,
 }
 
 impl Clone for Stage {
@@ -238,6 +243,8 @@ impl Clone for Stage {
             limit_bound,
             overload,
             undelivered_nm,
+            front,
+            front_indexed,
         } = source;
         self.step = *step;
         self.time_s = *time_s;
@@ -252,6 +259,11 @@ impl Clone for Stage {
         self.limit_bound = *limit_bound;
         self.overload = *overload;
         self.undelivered_nm = *undelivered_nm;
+        self.front.clear();
+        // Room for every control once, so that no later front allocates.
+        self.front.reserve(entries.len());
+        self.front.extend_from_slice(front);
+        self.front_indexed = *front_indexed;
     }
 }
 
@@ -268,6 +280,41 @@ impl Stage {
     /// Number of feasible controls.
     pub fn feasible_count(&self) -> usize {
         self.entries.iter().filter(|e| e.is_feasible()).count()
+    }
+
+    /// The controls marked [`Entry::pareto`], ascending, as the stage's builder marked them
+    /// (the stepwise DP prepares only these); `None` for a stage the crate's builders did not
+    /// mark (a default stage, a stage with no feasible control, or one rebuilt by hand), whose
+    /// marks are then read control by control. A stage whose marks are changed by hand after
+    /// it was built must call [`Stage::index_pareto`].
+    pub fn pareto_controls(&self) -> Option<&[u32]> {
+        self.front_indexed.then_some(&self.front[..])
+    }
+
+    /// Lists the controls marked [`Entry::pareto`] for [`Stage::pareto_controls`] (the
+    /// builders do it; call it after changing the marks by hand).
+    pub fn index_pareto(&mut self) {
+        self.front.clear();
+        self.front.reserve(self.entries.len());
+        self.front.extend(
+            self.entries
+                .iter()
+                .enumerate()
+                .filter(|(_, e)| e.pareto)
+                .map(|(c, _)| c as u32),
+        );
+        self.front_indexed = true;
+    }
+
+    /// Marks the Pareto front ([`mark_pareto`]) and lists it.
+    pub(crate) fn mark_front(&mut self, n: usize, scratch: &mut Vec<(f64, f64, usize)>) {
+        mark_pareto(&mut self.entries, n, scratch, &mut self.front);
+        self.front_indexed = true;
+    }
+
+    /// Forgets the list of the front (the entries are being rewritten).
+    pub(crate) fn forget_front(&mut self) {
+        self.front_indexed = false;
     }
 }
 
@@ -685,6 +732,7 @@ impl<'a> StageBuilder<'a> {
         out.dt_s = dt_s;
         out.entries.clear();
         out.entries.resize(self.layout.count(), Entry::INFEASIBLE);
+        out.forget_front();
         let w = request.speed_rad_s;
         // Consecutive predicted stages often share the speed: resolve the maps only if it moved.
         if self.slice.wheel_speed_rad_s().to_bits() != w.to_bits() {
@@ -963,9 +1011,10 @@ impl<'a> StageBuilder<'a> {
         let check = self.limits != StaticLimits::Ignore;
         out.limit_bound = 0;
         out.overload = 0.0;
+        out.forget_front();
         if check && out.entries.iter().any(|e| e.over_limits != 0) {
             // Which limits cut the stage's front: a control some weight might have chosen.
-            mark_pareto(&mut out.entries, n, &mut self.scratch);
+            out.mark_front(n, &mut self.scratch);
             out.limit_bound = 0;
             for e in out.entries.iter() {
                 if e.pareto {
@@ -983,6 +1032,7 @@ impl<'a> StageBuilder<'a> {
                 return None;
             }
             // A limit cut the front: it is marked again once the limits are applied.
+            out.forget_front();
             for e in out.entries.iter_mut() {
                 e.pareto = false;
             }
@@ -990,7 +1040,7 @@ impl<'a> StageBuilder<'a> {
                 return Some(shortfall);
             }
         }
-        mark_pareto(&mut out.entries, n, &mut self.scratch);
+        out.mark_front(n, &mut self.scratch);
         None
     }
 
@@ -1147,9 +1197,22 @@ pub(crate) fn overload(
 /// it. Every control left out is dominated by a kept one (ties go to the lower index), so the
 /// stepwise optimum over the front is the optimum over all controls, for every `beta >= 0` and
 /// every state.
-pub(crate) fn mark_pareto(entries: &mut [Entry], n: usize, scratch: &mut Vec<(f64, f64, usize)>) {
+///
+/// `front` is cleared and receives the marked controls, ascending.
+pub(crate) fn mark_pareto(
+    entries: &mut [Entry],
+    n: usize,
+    scratch: &mut Vec<(f64, f64, usize)>,
+    front: &mut Vec<u32>,
+) {
+    front.clear();
+    // Room for every control once, so that no later front allocates.
+    front.reserve(entries.len());
     if let Some(neutral) = entries.first_mut() {
         neutral.pareto = neutral.is_feasible();
+        if neutral.pareto {
+            front.push(0);
+        }
     }
     let key = |e: &Entry| (e.energy_j, e.fatigue_sq);
     // `a` dominates `b` weakly: no worse in both.
@@ -1180,13 +1243,19 @@ pub(crate) fn mark_pareto(entries: &mut [Entry], n: usize, scratch: &mut Vec<(f6
                 .then(a.2.cmp(&b.2))
         });
         let mut best = f64::INFINITY;
+        let start = front.len();
         for &(_, dd2, j) in scratch.iter() {
             if dd2 < best {
                 best = dd2;
                 if let Some(e) = block.get_mut(j) {
                     e.pareto = true;
+                    // Control indices fit in u32 (the DP caps the control count).
+                    front.push((base + j) as u32);
                 }
             }
+        }
+        if let Some(block_front) = front.get_mut(start..) {
+            block_front.sort_unstable();
         }
     }
 }
@@ -1252,9 +1321,13 @@ mod tests {
             let n = 7;
             let mut entries = vec![entry(0.0, 0.0, true)];
             entries.extend(raw.iter().map(|&(e, d, f)| entry(f64::from(e), f64::from(d), f)));
-            let mut scratch = Vec::new();
-            mark_pareto(&mut entries, n, &mut scratch);
+            let (mut scratch, mut front) = (Vec::new(), Vec::new());
+            mark_pareto(&mut entries, n, &mut scratch, &mut front);
             prop_assert!(entries[0].pareto);
+            let marked: Vec<u32> = (0..entries.len() as u32)
+                .filter(|&c| entries[c as usize].pareto)
+                .collect();
+            prop_assert_eq!(&front, &marked);
             for base in [1, 1 + n] {
                 for j in base..base + n {
                     let e = &entries[j];

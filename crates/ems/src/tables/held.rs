@@ -81,6 +81,7 @@ impl StageBuilder<'_> {
         out.dt_s = dt_s;
         out.entries.clear();
         out.entries.resize(self.layout.count(), Entry::INFEASIBLE);
+        out.forget_front();
         self.kinetic(w, out);
         let (t_min, _) = held.limits;
         let torque = request.torque_nm;
@@ -260,6 +261,10 @@ mod tests {
             v.extend([u64::from(e.over_limits), u64::from(e.pareto)]);
         }
         v.push(s.undelivered_nm.to_bits());
+        // The listed front, with its length (and `u64::MAX` when not listed).
+        let front = s.pareto_controls();
+        v.push(front.map_or(u64::MAX, |f| f.len() as u64));
+        v.extend(front.into_iter().flatten().map(|&c| u64::from(c)));
         v
     }
 
