@@ -1016,18 +1016,20 @@ impl<'a> StageBuilder<'a> {
             // Which limits cut the stage's front: a control some weight might have chosen.
             out.mark_front(n, &mut self.scratch);
             out.limit_bound = 0;
-            for e in out.entries.iter() {
-                if e.pareto {
+            for &c in &out.front {
+                if let Some(e) = out.entries.get(c as usize) {
                     out.limit_bound |= e.over_limits;
                 }
             }
             if out.limit_bound == 0 {
-                // No limit cut the front: the controls `apply_limits` makes infeasible are all
-                // off it, and a front (a strict partial order's maximal elements) does not
+                // No limit cut the front: the controls past a limit are all off it (so, if any
+                // control is feasible, some is admissible, and `apply_limits` only makes those
+                // infeasible), and a front (a strict partial order's maximal elements) does not
                 // change when dominated members leave, so the first pass's marks are the
-                // second's. (With no front member over a limit some control is admissible.)
-                let shortfall = self.apply_limits(out);
-                debug_assert!(shortfall.is_none());
+                // second's.
+                for e in out.entries.iter_mut().filter(|e| e.over_limits != 0) {
+                    e.energy_j = f64::INFINITY;
+                }
                 debug_assert!(out.entries.iter().all(|e| !e.pareto || e.is_feasible()));
                 return None;
             }

@@ -120,8 +120,9 @@ impl StageBuilder<'_> {
                 continue;
             }
             let base = 1 + g * n;
-            for (j, &(t, em1, sun)) in held.grid.iter().enumerate() {
+            for (j, (t, em1, sun)) in held.grid.iter().enumerate() {
                 let c = base + j;
+                let (t, sun) = (*t, *sun);
                 let Some(em1) = em1 else {
                     continue;
                 };
@@ -131,7 +132,7 @@ impl StageBuilder<'_> {
                 };
                 if *memo_bits != needed || matches!(outcome, Em2Outcome::Unknown) {
                     points += 1;
-                    *outcome = match slice.complete(torque, &em1, gear) {
+                    *outcome = match slice.complete(torque, em1, gear) {
                         Ok(p) => Em2Outcome::Feasible {
                             em2_torque_nm: p.em2.torque_nm,
                             energy_j: p.battery_power_w() * dt_s,
