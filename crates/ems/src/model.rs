@@ -99,8 +99,11 @@ impl Model for Stepwise {
     #[inline]
     fn candidate_controls<'a>(&self, _stage: usize, w: &'a Stage) -> Option<&'a [u32]> {
         let front = w.pareto_controls();
-        debug_assert!(front.is_none_or(|f| f.iter().copied().eq((0..w.entries.len() as u32)
-            .filter(|&c| w.entries[c as usize].pareto))));
+        debug_assert!(front.is_none_or(|f| {
+            f.iter()
+                .copied()
+                .eq((0..w.entries.len() as u32).filter(|&c| w.entries[c as usize].pareto))
+        }));
         front
     }
 
