@@ -81,6 +81,7 @@ impl StageBuilder<'_> {
         out.dt_s = dt_s;
         out.entries.clear();
         out.entries.resize(self.layout.count(), Entry::INFEASIBLE);
+        out.forget_front();
         self.kinetic(w, out);
         let (t_min, _) = held.limits;
         let torque = request.torque_nm;
@@ -119,8 +120,9 @@ impl StageBuilder<'_> {
                 continue;
             }
             let base = 1 + g * n;
-            for (j, &(t, em1, sun)) in held.grid.iter().enumerate() {
+            for (j, (t, em1, sun)) in held.grid.iter().enumerate() {
                 let c = base + j;
+                let (t, sun) = (*t, *sun);
                 let Some(em1) = em1 else {
                     continue;
                 };
@@ -130,7 +132,7 @@ impl StageBuilder<'_> {
                 };
                 if *memo_bits != needed || matches!(outcome, Em2Outcome::Unknown) {
                     points += 1;
-                    *outcome = match slice.complete(torque, &em1, gear) {
+                    *outcome = match slice.complete(torque, em1, gear) {
                         Ok(p) => Em2Outcome::Feasible {
                             em2_torque_nm: p.em2.torque_nm,
                             energy_j: p.battery_power_w() * dt_s,
@@ -260,6 +262,10 @@ mod tests {
             v.extend([u64::from(e.over_limits), u64::from(e.pareto)]);
         }
         v.push(s.undelivered_nm.to_bits());
+        // The listed front, with its length (and `u64::MAX` when not listed).
+        let front = s.pareto_controls();
+        v.push(front.map_or(u64::MAX, |f| f.len() as u64));
+        v.extend(front.into_iter().flatten().map(|&c| u64::from(c)));
         v
     }
 
