@@ -281,7 +281,9 @@ fn sync_names<'s>(dst: &mut Vec<String>, src: impl Iterator<Item = &'s str> + Cl
 /// (an MPC horizon ending on an offline value function).
 ///
 /// Off-grid queries are interpolated with the engine's rules; outside the grid it is `+inf`.
-#[derive(Debug, Clone, PartialEq)]
+/// The default is an empty table of no state axes (NaN for any state), to fill with
+/// [`Solution::value_table_into`].
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct ValueTable {
     locs: Vec<AxisLoc>,
     coords: Vec<f64>,
@@ -293,6 +295,12 @@ impl ValueTable {
     /// The tabulated values (first state axis fastest).
     pub fn values(&self) -> &[f64] {
         &self.values
+    }
+
+    /// The tabulated values, to change in place (for example the weighted mean of the tables
+    /// of several solves on one grid).
+    pub fn values_mut(&mut self) -> &mut [f64] {
+        &mut self.values
     }
 
     /// Interpolated value at `x` (with the [`InfiniteCorners`](crate::InfiniteCorners) rule of
@@ -653,14 +661,27 @@ impl<'a, M: Model> Solution<'a, M> {
     /// # Errors
     /// As [`Solution::values`].
     pub fn value_table(&self, stage: usize) -> Result<ValueTable, DpError> {
-        let values = self.values(stage)?.to_vec();
+        let mut table = ValueTable::default();
+        self.value_table_into(stage, &mut table)?;
+        Ok(table)
+    }
+
+    /// [`Solution::value_table`] into `out`, reusing its buffers (no allocation once they are
+    /// large enough).
+    ///
+    /// # Errors
+    /// As [`Solution::values`]; `out` is unchanged then.
+    pub fn value_table_into(&self, stage: usize, out: &mut ValueTable) -> Result<(), DpError> {
+        let values = self.values(stage)?;
         let (locs, coords) = self.solver.grids.stage(&self.solver.shape, stage);
-        Ok(ValueTable {
-            locs: locs.to_vec(),
-            coords: coords.to_vec(),
-            values,
-            renormalise: self.renormalise(),
-        })
+        out.values.clear();
+        out.values.extend_from_slice(values);
+        out.locs.clear();
+        out.locs.extend_from_slice(locs);
+        out.coords.clear();
+        out.coords.extend_from_slice(coords);
+        out.renormalise = self.renormalise();
+        Ok(())
     }
 
     /// The optimal first control from the exact state `x0`, re-optimised against the cost-to-go

@@ -5,7 +5,7 @@ use std::ops::ControlFlow;
 
 use lifedrive_dp::{
     Axis, FinalConstraint, ForwardMode, Infeasibility, Model, NoTerminalCost, Problem, Progress,
-    Settings, Solver, Status, Storage, TargetBox, TerminalCost,
+    Settings, Solver, Status, Storage, TargetBox, TerminalCost, ValueTable,
 };
 
 /// `x' = x + u` with cost `w_k · |u| + 0.1 u²`, recording the input it saw.
@@ -378,6 +378,26 @@ fn value_table_as_terminal_cost_reproduces_the_long_solve() {
     assert_eq!(table.values(), sol.values(5).unwrap());
     assert_eq!(table.terminal_cost(&[10.0]), f64::INFINITY);
     assert!(table.terminal_cost(&[1.0, 2.0]).is_nan());
+    // Into a reused table (filled from another stage first, then changed): the same table.
+    let mut reused = ValueTable::default();
+    assert!(reused.terminal_cost(&[1.0]).is_nan());
+    sol.value_table_into(2, &mut reused).unwrap();
+    reused.values_mut()[0] = -1.0;
+    sol.value_table_into(5, &mut reused).unwrap();
+    assert_eq!(reused, table);
+    assert!(sol.value_table_into(13, &mut reused).is_err());
+    assert_eq!(reused, table);
+    // The weighted mean of two equal tables is the table; a changed value is used.
+    reused
+        .values_mut()
+        .iter_mut()
+        .for_each(|v| *v = 0.5 * *v + 0.5 * *v);
+    assert_eq!(reused, table);
+    reused.values_mut()[3] += 1.0;
+    assert_eq!(
+        reused.terminal_cost(&[0.75]),
+        table.terminal_cost(&[0.75]) + 1.0
+    );
     let mut short = Solver::<Walk>::new(problem, 12).unwrap();
     let sol = short.solve(&Walk, &inputs[..5], &table).unwrap();
     assert_eq!(sol.values(0).unwrap(), &v0[..]);

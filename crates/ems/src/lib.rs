@@ -48,7 +48,9 @@ pub use memory::{
     default_memory_budget_bytes, parse_bytes,
 };
 pub use mix::{Gap, MixPart, TripMix};
-pub use predicted::{StageForecastError, sample_increment_spread, stage_forecast_error};
+pub use predicted::{
+    StageForecastError, sample_forecast_spread, sample_increment_spread, stage_forecast_error,
+};
 pub use result::{
     EmsResult, FlankDamages, ModeResult, PartResult, SolveTimes, StepRecord, StrategyKind,
     Undelivered,
@@ -59,7 +61,7 @@ pub use sensitivity::{
 };
 pub use settings::{
     AccumulatedSettings, BetaScaling, Conventions, DamageMeasure, EmsSettings, FlankAccounting,
-    MpcOptions, OnUnfollowable, PAPER_BETA_COUNT, Prediction, ScenarioGap, ShiftCost,
+    MpcOptions, OnUnfollowable, PAPER_BETA_COUNT, Prediction, ScenarioGap, ShiftCost, SpeedPaths,
     SpeedPrediction, StageScenarios, StaticLimits, Weights, miner_name, paper_beta, paper_betas,
     static_name,
 };

@@ -30,6 +30,18 @@ pub(crate) struct StagePredictor<'a> {
     held: HeldSpeed,
     /// The expected-cost stages of [`Prediction::SampleSpeedScenarios`].
     scenarios: Option<Scenarios>,
+    /// The speed paths of [`Prediction::SampleSpeedPaths`].
+    paths: Option<Paths>,
+    /// The point `z` of the path being predicted (0: the forecast).
+    path_z: f64,
+}
+
+/// The scenarios of [`Prediction::SampleSpeedPaths`].
+struct Paths {
+    offset_m_s: Vec<f64>,
+    /// Gauss-Hermite points, and their weights alone (the controller reads them).
+    nodes: &'static [(f64, f64)],
+    weights: Vec<f64>,
 }
 
 /// The scenarios of [`Prediction::SampleSpeedScenarios`] and their working memory.
@@ -79,6 +91,7 @@ impl<'a> StagePredictor<'a> {
     ) -> Result<Self, EmsError> {
         let mut forecaster = None;
         let mut scenarios = None;
+        let mut paths = None;
         let (mode, table, speed) = match prediction {
             Prediction::ExpDecay { table, speed } => (Mode::ExpDecay, table.clone(), *speed),
             Prediction::PerfectPreview => (
@@ -120,6 +133,24 @@ impl<'a> StagePredictor<'a> {
                 });
                 (mode, DecayTable::paper(), SpeedPrediction::Hold)
             }
+            Prediction::SampleSpeedPaths { spec, paths: plan } => {
+                plan.validate()?;
+                let f = spec.build()?;
+                let mode = if f.is_oracle() {
+                    Mode::PerfectPreview
+                } else {
+                    Mode::SampleSpeed
+                };
+                forecaster = Some(f);
+                let nodes = StageScenarios::nodes(plan.points)?;
+                // The truth has no scenarios.
+                paths = (mode == Mode::SampleSpeed).then(|| Paths {
+                    offset_m_s: plan.offset_m_s.clone(),
+                    nodes,
+                    weights: nodes.iter().map(|n| n.1).collect(),
+                });
+                (mode, DecayTable::paper(), SpeedPrediction::Hold)
+            }
         };
         Ok(Self {
             builder,
@@ -132,6 +163,8 @@ impl<'a> StagePredictor<'a> {
             values: Vec::new(),
             held: HeldSpeed::default(),
             scenarios,
+            paths,
+            path_z: 0.0,
         })
     }
 
@@ -261,6 +294,8 @@ impl StagePredictor<'_> {
             recent,
             values,
             scenarios,
+            paths,
+            path_z,
             ..
         } = self;
         let (Some(current), Some(forecaster)) = (known.last(), forecaster.as_mut()) else {
@@ -281,6 +316,14 @@ impl StagePredictor<'_> {
         values.clear();
         values.resize(rest.len() + if samples { 1 } else { 2 }, 0.0);
         forecaster.forecast(recent, values);
+        // A scenario of `Prediction::SampleSpeedPaths`: the forecast moved along its direction.
+        if let Some(paths) = paths.as_ref().filter(|_| samples && *path_z != 0.0) {
+            let last = paths.offset_m_s.last().copied().unwrap_or(0.0);
+            for (i, v) in values.iter_mut().enumerate().skip(1) {
+                let offset = paths.offset_m_s.get(i - 1).copied().unwrap_or(last);
+                *v += *path_z * offset;
+            }
+        }
         let dt = current.dt_s;
         let mut previous: &Stage = first;
         // An expected-cost stage's table is not that of its request: the next stage must not
@@ -446,6 +489,32 @@ pub fn sample_increment_spread(
     series: &[Vec<f64>],
     stages: usize,
 ) -> Result<Vec<f64>, EmsError> {
+    error_spread(spec, series, stages, true)
+}
+
+/// The spread (root-mean-square) of the forecast error of the sampled speeds themselves,
+/// `max(0, forecast v_i) - v_i` for `i = 1..=stages` steps ahead, of `spec` replayed on `series`
+/// as the controller calls it: the [`SpeedPaths::offset_m_s`](crate::SpeedPaths::offset_m_s)
+/// of a [`Prediction::SampleSpeedPaths`] at scale 1.
+///
+/// # Errors
+/// As [`sample_increment_spread`].
+pub fn sample_forecast_spread(
+    spec: &lifedrive_mpc::PredictorSpec,
+    series: &[Vec<f64>],
+    stages: usize,
+) -> Result<Vec<f64>, EmsError> {
+    error_spread(spec, series, stages, false)
+}
+
+/// The RMS forecast error of the samples (or, with `increments`, of their increments) per step
+/// ahead.
+fn error_spread(
+    spec: &lifedrive_mpc::PredictorSpec,
+    series: &[Vec<f64>],
+    stages: usize,
+    increments: bool,
+) -> Result<Vec<f64>, EmsError> {
     if stages == 0 {
         return Err(crate::error::setting(
             "stages",
@@ -472,7 +541,8 @@ pub fn sample_increment_spread(
             let mut before = 0.0;
             for (i, acc) in sum.iter_mut().enumerate() {
                 let error = out[i + 1].max(0.0) - samples[now + i + 1];
-                *acc += (error - before) * (error - before);
+                let e = if increments { error - before } else { error };
+                *acc += e * e;
                 before = error;
             }
             count += 1;
@@ -547,6 +617,26 @@ impl Predictor<Stage> for StagePredictor<'_> {
         if let Some(f) = self.forecaster.as_mut() {
             f.reset();
         }
+    }
+
+    fn scenario_weights(&self) -> &[f64] {
+        self.paths.as_ref().map_or(&[], |p| &p.weights)
+    }
+
+    fn predict_scenario(
+        &mut self,
+        step: usize,
+        known: &[Stage],
+        scenario: usize,
+        out: &mut [Stage],
+    ) {
+        self.path_z = self
+            .paths
+            .as_ref()
+            .and_then(|p| p.nodes.get(scenario))
+            .map_or(0.0, |n| n.0);
+        self.predict(step, known, out);
+        self.path_z = 0.0;
     }
 }
 

@@ -590,6 +590,82 @@ pub enum Prediction {
         /// The scenarios of the first predicted stages.
         scenarios: StageScenarios,
     },
+    /// [`Prediction::SampleSpeed`] over weighted scenarios of the whole speed path: the
+    /// controller solves the horizon once per scenario and takes the first control of the
+    /// least expected cost (the mean of the scenarios' cost-to-go after the first step, which
+    /// is the measured one in all; [`lifedrive_mpc::Predictor::scenario_weights`]). See
+    /// [`SpeedPaths`] for the scenarios.
+    SampleSpeedPaths {
+        /// The sampled-speed forecaster (the scenarios' centre).
+        spec: lifedrive_mpc::PredictorSpec,
+        /// The scenarios around its forecast.
+        paths: SpeedPaths,
+    },
+}
+
+/// The speed scenarios of a [`Prediction::SampleSpeedPaths`] horizon.
+///
+/// Scenario `k` moves every forecast sample `i = 1, 2, ...` steps ahead to
+/// `max(0, v_i + z_k offset_m_s[i - 1])` (beyond the offsets' length the last one holds), where
+/// `(z_k, w_k)` are the Gauss-Hermite points and weights of the standard normal ([`points`] of
+/// them): one direction of error, fully correlated over the horizon, whose spread at step `i`
+/// is `offset_m_s[i - 1]`. Estimate it on training trips with
+/// [`crate::sample_forecast_spread`] (the root-mean-square forecast error of each step ahead),
+/// times a scale. Each scenario costs a horizon solve and its tables.
+///
+/// [`points`]: SpeedPaths::points
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SpeedPaths {
+    /// The offset of the forecast sample 1, 2, ... steps ahead at `z = 1`, m/s.
+    pub offset_m_s: Vec<f64>,
+    /// Gauss-Hermite points: 3 or 5. Default 3.
+    pub points: usize,
+}
+
+impl Default for SpeedPaths {
+    fn default() -> Self {
+        Self {
+            offset_m_s: Vec::new(),
+            points: 3,
+        }
+    }
+}
+
+impl SpeedPaths {
+    /// Checks the point count (3 or 5) and that the offsets are finite, not negative and not
+    /// empty.
+    ///
+    /// # Errors
+    /// [`EmsError::Setting`] naming the field.
+    pub fn validate(&self) -> Result<(), EmsError> {
+        if !matches!(self.points, 3 | 5) {
+            return Err(setting(
+                "paths.points",
+                self.points,
+                "3 or 5 Gauss-Hermite points",
+            ));
+        }
+        if self.offset_m_s.is_empty() {
+            return Err(setting(
+                "paths.offset_m_s",
+                "[]",
+                "the offset of at least the first step ahead",
+            ));
+        }
+        if let Some(i) = self
+            .offset_m_s
+            .iter()
+            .position(|s| !(s.is_finite() && *s >= 0.0))
+        {
+            return Err(setting(
+                format!("paths.offset_m_s[{i}]"),
+                self.offset_m_s[i],
+                "a finite offset >= 0 m/s",
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// The speed scenarios of the first predicted stages of a
@@ -789,6 +865,10 @@ impl MpcOptions {
             Prediction::SampleSpeedScenarios { spec, scenarios } => {
                 spec.build()?;
                 scenarios.validate()?;
+            }
+            Prediction::SampleSpeedPaths { spec, paths } => {
+                spec.build()?;
+                paths.validate()?;
             }
             _ => {}
         }

@@ -151,7 +151,9 @@ pub fn speed_forecast_rmse(
     use crate::{Prediction, SpeedPrediction};
     let spec = match prediction {
         Prediction::Speed(spec) => spec.clone(),
-        Prediction::SampleSpeed(spec) | Prediction::SampleSpeedScenarios { spec, .. } => {
+        Prediction::SampleSpeed(spec)
+        | Prediction::SampleSpeedScenarios { spec, .. }
+        | Prediction::SampleSpeedPaths { spec, .. } => {
             return Ok(Some(sample_forecast_rmse(spec, cycle, max_ahead)?));
         }
         Prediction::ExpDecay {

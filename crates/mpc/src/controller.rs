@@ -4,7 +4,7 @@ use std::time::Instant;
 
 use lifedrive_dp::{
     DpError, FinalConstraint, ForwardMode, Model, NoTerminalCost, Problem, Solution, Solver,
-    Status, Storage, TerminalCost, Trajectory,
+    Status, Storage, TerminalCost, Trajectory, ValueTable,
 };
 
 use crate::error::setting;
@@ -43,6 +43,9 @@ pub struct Mpc<M: Model> {
     solver: Solver<M>,
     fallback: Solver<M>,
     predicted: Vec<M::Input>,
+    /// The expected cost-to-go of stage 1 over a predictor's scenarios, and one scenario's.
+    expected: ValueTable,
+    scenario: ValueTable,
     history: History<M::Input>,
     plan: Trajectory,
     u: Vec<f64>,
@@ -225,6 +228,8 @@ where
             solver,
             fallback,
             predicted: Vec::new(),
+            expected: ValueTable::default(),
+            scenario: ValueTable::default(),
             history: History::new(),
             plan: Trajectory::new(),
             u: vec![0.0; nu],
@@ -432,7 +437,13 @@ where
         self.cursor.plan_pos = 0;
         self.cursor.solve_h = h;
         self.cursor.solve_end = j + h;
-        self.predict(j, h, predictor, preview)?;
+        if predictor.scenario_weights().len() >= 2 && h >= 2 {
+            let term = end_cost(terminal, j + h)?;
+            let first = self.solve_scenarios(model, j, x, h, predictor, term, preview)?;
+            *evaluations += first.1;
+            return Ok((first.0, h));
+        }
+        self.predict(j, h, predictor, preview, None)?;
         let term = end_cost(terminal, j + h)?;
         let mut solution = self
             .solver
@@ -479,13 +490,94 @@ where
         Ok((choice, h))
     }
 
-    /// Fills the first `h` predicted inputs (sizing the buffer at the first use).
+    /// A horizon of weighted scenarios ([`Predictor::scenario_weights`]) at step `j`: each
+    /// scenario's horizon is solved, and the first control minimises the first stage's cost
+    /// plus the weighted mean of the scenarios' cost-to-go at stage 1. The choice and the
+    /// evaluations.
+    #[allow(clippy::too_many_arguments)]
+    fn solve_scenarios(
+        &mut self,
+        model: &M,
+        j: usize,
+        x: &[f64],
+        h: usize,
+        predictor: &mut dyn Predictor<M::Input>,
+        term: &dyn TerminalCost,
+        preview: &[M::Input],
+    ) -> Result<(Choice, u64), MpcError> {
+        let solve_error = |source| MpcError::Solve {
+            step: j,
+            what: "scenario horizon solve",
+            source,
+        };
+        let mut evaluations = 0;
+        let mut total = 0.0;
+        let count = predictor.scenario_weights().len();
+        for s in 0..count {
+            let w = predictor
+                .scenario_weights()
+                .get(s)
+                .copied()
+                .unwrap_or(f64::NAN);
+            if !(w.is_finite() && w > 0.0) {
+                return Err(setting(
+                    "scenario_weights",
+                    w,
+                    format!("positive weights (scenario {s} of step {j})"),
+                ));
+            }
+            total += w;
+            self.predict(j, h, predictor, preview, Some(s))?;
+            let solution = self
+                .solver
+                .solve(model, &self.predicted[..h], term)
+                .map_err(solve_error)?;
+            evaluations += solution.report().evaluations;
+            let table = if s == 0 {
+                &mut self.expected
+            } else {
+                &mut self.scenario
+            };
+            solution.value_table_into(1, table).map_err(solve_error)?;
+            if s == 0 {
+                self.expected.values_mut().iter_mut().for_each(|v| *v *= w);
+            } else {
+                for (e, v) in self
+                    .expected
+                    .values_mut()
+                    .iter_mut()
+                    .zip(self.scenario.values())
+                {
+                    *e += w * v;
+                }
+            }
+        }
+        if (total - 1.0).abs() > 1e-9 {
+            return Err(setting(
+                "scenario_weights",
+                total,
+                format!("weights that sum to 1 (step {j})"),
+            ));
+        }
+        // Stage 0 is the measured input in every scenario.
+        let mut solution = self
+            .solver
+            .solve(model, &self.predicted[..1], &self.expected)
+            .map_err(solve_error)?;
+        evaluations += solution.report().evaluations;
+        let first = first_choice(&mut solution, j, x, &mut self.u)?;
+        Ok((first, evaluations))
+    }
+
+    /// Fills the first `h` predicted inputs (sizing the buffer at the first use), of scenario
+    /// `scenario` if given.
     fn predict(
         &mut self,
         j: usize,
         h: usize,
         predictor: &mut dyn Predictor<M::Input>,
         preview: &[M::Input],
+        scenario: Option<usize>,
     ) -> Result<(), MpcError> {
         let m_p = self.settings.prediction_horizon;
         if self.predicted.len() != m_p
@@ -503,9 +595,16 @@ where
                     got: preview.len(),
                 });
             }
-            predictor.predict(j, preview, out);
+            match scenario {
+                Some(s) => predictor.predict_scenario(j, preview, s, out),
+                None => predictor.predict(j, preview, out),
+            }
         } else {
-            predictor.predict(j, self.history.window(), out);
+            let known = self.history.window();
+            match scenario {
+                Some(s) => predictor.predict_scenario(j, known, s, out),
+                None => predictor.predict(j, known, out),
+            }
         }
         Ok(())
     }

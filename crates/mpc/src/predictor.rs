@@ -76,6 +76,28 @@ pub trait Predictor<I> {
 
     /// Called once at the start of every run (clear any filter state). The default does nothing.
     fn reset(&mut self) {}
+
+    /// The weights of the scenarios the predictor forecasts (positive, summing to 1), or none
+    /// (the default): a point forecast.
+    ///
+    /// With two or more, each horizon is solved once per scenario
+    /// ([`Predictor::predict_scenario`]) and the first control minimises the first stage's cost
+    /// plus the weighted mean of the scenarios' cost-to-go at stage 1: the expected cost over
+    /// the scenarios, the first decision taken before the scenario is known. Such a horizon
+    /// decides its first step only (the control horizon is 1 for it) and costs a solve per
+    /// scenario.
+    fn scenario_weights(&self) -> &[f64] {
+        &[]
+    }
+
+    /// Writes the inputs of scenario `scenario` (an index into
+    /// [`Predictor::scenario_weights`]) for steps `step..step + out.len()`, as
+    /// [`Predictor::predict`] does; `out[0]` is the current step's, the same in every
+    /// scenario. The default ignores `scenario`.
+    fn predict_scenario(&mut self, step: usize, known: &[I], scenario: usize, out: &mut [I]) {
+        let _ = scenario;
+        self.predict(step, known, out);
+    }
 }
 
 impl<I, F: FnMut(usize, &[I], &mut [I])> Predictor<I> for F {

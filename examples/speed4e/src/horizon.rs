@@ -66,7 +66,7 @@ pub(crate) struct Args {
 }
 
 /// Every predictor, in the order of the tables and figures.
-const ALL: [PredictorArg; 11] = [
+const ALL: [PredictorArg; 12] = [
     PredictorArg::ExpDecay,
     PredictorArg::Hold,
     PredictorArg::ConstantAcceleration,
@@ -77,6 +77,7 @@ const ALL: [PredictorArg; 11] = [
     PredictorArg::ArxSamples,
     PredictorArg::DirectArxSamples,
     PredictorArg::ArxSamplesScenarios,
+    PredictorArg::DirectArxPaths,
     PredictorArg::Perfect,
 ];
 
@@ -468,6 +469,7 @@ fn color(p: PredictorArg) -> RGBColor {
         PredictorArg::ArxSamples => RGBColor(227, 119, 194),
         PredictorArg::DirectArxSamples => RGBColor(140, 86, 75),
         PredictorArg::ArxSamplesScenarios => RGBColor(188, 189, 34),
+        PredictorArg::DirectArxPaths => RGBColor(23, 190, 207),
         PredictorArg::Perfect => RGBColor(0, 0, 0),
     }
 }

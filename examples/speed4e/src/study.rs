@@ -9,10 +9,11 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lifedrive_ems::{
     ArxSignal, BetaScaling, Bounds, Conventions, DecayTable, DirectArx, Ems, EmsError, EmsResult,
     EmsSettings, FailureMode, FlankAccounting, MemoryPlan, MinerRule, MpcOptions, OnUnfollowable,
-    PartResult, Prediction, PredictorSpec, ScenarioGap, SpeedPrediction, StageScenarios,
-    StageTables, StaticConvention, StaticLimits, StepRecord, StorageChoice, Strategy, TableStorage,
-    TrainedSpeed, TripSet, Undelivered, Weights, fit_speed_predictor, paper_beta,
-    sample_increment_spread, trip_sample_speeds, trip_speeds, trip_split,
+    PartResult, Prediction, PredictorSpec, ScenarioGap, SpeedPaths, SpeedPrediction,
+    StageScenarios, StageTables, StaticConvention, StaticLimits, StepRecord, StorageChoice,
+    Strategy, TableStorage, TrainedSpeed, TripSet, Undelivered, Weights, fit_speed_predictor,
+    paper_beta, sample_forecast_spread, sample_increment_spread, trip_sample_speeds, trip_speeds,
+    trip_split,
 };
 use lifedrive_powertrain::{DriveCycle, LoadOptions, Speed4e, Vehicle};
 use serde::Serialize;
@@ -494,6 +495,14 @@ const SCENARIO_STAGES: usize = 1;
 /// The Gauss-Hermite points of each of them.
 const SCENARIO_POINTS: usize = 3;
 
+/// The scale of `direct-arx-paths`' scenarios on the train trips' RMS forecast error: chosen on
+/// the train trips alone (J gap at `m_p` = 3, 5, 9 and beta_1, beta_14 for 0.25-1 with 3 and
+/// 5 points; docs/results/horizon-study.md, "Scenarios of the speed path").
+const PATHS_SCALE: f64 = 0.5;
+
+/// The Gauss-Hermite points of `direct-arx-paths` (chosen with [`PATHS_SCALE`]).
+const PATHS_POINTS: usize = 5;
+
 /// The predictor of the receding-horizon controller.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
 #[serde(rename_all = "kebab-case")]
@@ -528,6 +537,10 @@ pub(crate) enum PredictorArg {
     /// (Gauss-Hermite points of the train trips' forecast error spread) instead of the table of
     /// the forecast.
     ArxSamplesScenarios,
+    /// `direct-arx-samples` over 5 scenarios of the speed path (Gauss-Hermite points along
+    /// half the train trips' RMS forecast error of each step ahead): the first control of the
+    /// least expected cost over them, at 5 horizon solves per step.
+    DirectArxPaths,
 }
 
 impl PredictorArg {
@@ -581,18 +594,30 @@ impl PredictorArg {
                     },
                 }
             }
-            Self::DirectArxSamples => {
+            Self::DirectArxSamples | Self::DirectArxPaths => {
                 let dir = resolve(Path::new("cycles/real"));
                 let train = trip_sample_speeds(&dir, TripSet::Train)
                     .with_context(|| format!("the train trips of {}", dir.display()))?;
                 let series: Vec<&[f64]> = train.iter().map(Vec::as_slice).collect();
-                Prediction::SampleSpeed(PredictorSpec::DirectArx(DirectArx::fit(
+                let spec = PredictorSpec::DirectArx(DirectArx::fit(
                     ArxSignal::Increment,
                     DIRECT_ARX_ORDER,
                     DIRECT_ARX_STEPS_AHEAD,
                     bounds,
                     &series,
-                )?))
+                )?);
+                if self == Self::DirectArxSamples {
+                    Prediction::SampleSpeed(spec)
+                } else {
+                    let spread = sample_forecast_spread(&spec, &train, DIRECT_ARX_STEPS_AHEAD)?;
+                    Prediction::SampleSpeedPaths {
+                        spec,
+                        paths: SpeedPaths {
+                            offset_m_s: spread.iter().map(|s| PATHS_SCALE * s).collect(),
+                            points: PATHS_POINTS,
+                        },
+                    }
+                }
             }
         })
     }
@@ -611,6 +636,7 @@ impl PredictorArg {
             Self::ArxSamples => "arx-samples",
             Self::DirectArxSamples => "direct-arx-samples",
             Self::ArxSamplesScenarios => "arx-samples-scenarios",
+            Self::DirectArxPaths => "direct-arx-paths",
         }
     }
 }
