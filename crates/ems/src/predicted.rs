@@ -775,6 +775,71 @@ mod tests {
         worst
     }
 
+    /// A path scenario is the forecast moved by `z` times the offsets (the last one held), the
+    /// centre one the forecast itself, with the Gauss-Hermite weights; bad paths are errors.
+    #[test]
+    fn a_path_scenario_is_the_forecast_moved_along_its_offsets() {
+        use crate::settings::{SpeedPaths, StageScenarios};
+        let ems = Ems::from_dir(
+            concat!(env!("CARGO_MANIFEST_DIR"), "/../../maps/speed4e"),
+            EmsSettings::default(),
+        )
+        .unwrap();
+        let v: Vec<f64> = (0..12).map(|k| 8.0 + 0.5 * f64::from(k)).collect();
+        let cycle = DriveCycle::from_samples("ramp", 1.0, v.clone(), vec![0.0; v.len()]).unwrap();
+        let tables = ems.stage_tables(&cycle).unwrap();
+        let stages = tables.stages();
+        let vehicle = ems.powertrain().vehicle();
+        // Hold the last sample.
+        let spec = PredictorSpec::Arx(
+            Arx::new(ArxSignal::Level, vec![1.0], 0.0, Bounds::default()).unwrap(),
+        );
+        let paths = |offset_m_s: Vec<f64>, points| Prediction::SampleSpeedPaths {
+            spec: spec.clone(),
+            paths: SpeedPaths { offset_m_s, points },
+        };
+        let mut p = StagePredictor::new(ems.builder().unwrap(), vehicle, &paths(vec![0.2, 0.4], 3))
+            .unwrap();
+        let nodes = StageScenarios::nodes(3).unwrap();
+        assert_eq!(
+            p.scenario_weights(),
+            &nodes.iter().map(|n| n.1).collect::<Vec<_>>()[..]
+        );
+        let mut point = vec![Stage::default(); 4];
+        p.predict(5, &stages[5..=5], &mut point);
+        let v0 = end_samples(vehicle, &stages[5]).1;
+        for (s, &(z, _)) in nodes.iter().enumerate() {
+            let mut out = vec![Stage::default(); 4];
+            p.predict_scenario(5, &stages[5..=5], s, &mut out);
+            let sample = [v0, v0 + z * 0.2, v0 + z * 0.4, v0 + z * 0.4];
+            for i in 1..4 {
+                assert_eq!(
+                    out[i].speed_m_s,
+                    0.5 * (sample[i - 1] + sample[i]),
+                    "{s} {i}"
+                );
+            }
+            if z == 0.0 {
+                assert_eq!(out[1].entries, point[1].entries);
+            }
+        }
+        // After a scenario the point forecast is the forecast again.
+        let mut again = vec![Stage::default(); 4];
+        p.predict(5, &stages[5..=5], &mut again);
+        assert_eq!(again[3].speed_m_s, point[3].speed_m_s);
+        for (bad, field) in [
+            (paths(vec![0.2], 4), "paths.points"),
+            (paths(vec![], 3), "paths.offset_m_s"),
+            (paths(vec![0.1, -0.2], 5), "paths.offset_m_s[1]"),
+        ] {
+            let e = StagePredictor::new(ems.builder().unwrap(), vehicle, &bad).err();
+            assert!(
+                matches!(&e, Some(EmsError::Setting { field: f, .. }) if f == field),
+                "{e:?}"
+            );
+        }
+    }
+
     #[test]
     fn an_expected_stage_is_the_weighted_mean_of_its_scenarios_tables() {
         use crate::settings::{ScenarioGap, StageScenarios};
