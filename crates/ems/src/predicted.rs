@@ -30,6 +30,18 @@ pub(crate) struct StagePredictor<'a> {
     held: HeldSpeed,
     /// The expected-cost stages of [`Prediction::SampleSpeedScenarios`].
     scenarios: Option<Scenarios>,
+    /// The speed paths of [`Prediction::SampleSpeedPaths`].
+    paths: Option<Paths>,
+    /// The point `z` of the path being predicted (0: the forecast).
+    path_z: f64,
+}
+
+/// The scenarios of [`Prediction::SampleSpeedPaths`].
+struct Paths {
+    offset_m_s: Vec<f64>,
+    /// Gauss-Hermite points, and their weights alone (the controller reads them).
+    nodes: &'static [(f64, f64)],
+    weights: Vec<f64>,
 }
 
 /// The scenarios of [`Prediction::SampleSpeedScenarios`] and their working memory.
@@ -79,6 +91,7 @@ impl<'a> StagePredictor<'a> {
     ) -> Result<Self, EmsError> {
         let mut forecaster = None;
         let mut scenarios = None;
+        let mut paths = None;
         let (mode, table, speed) = match prediction {
             Prediction::ExpDecay { table, speed } => (Mode::ExpDecay, table.clone(), *speed),
             Prediction::PerfectPreview => (
@@ -120,6 +133,24 @@ impl<'a> StagePredictor<'a> {
                 });
                 (mode, DecayTable::paper(), SpeedPrediction::Hold)
             }
+            Prediction::SampleSpeedPaths { spec, paths: plan } => {
+                plan.validate()?;
+                let f = spec.build()?;
+                let mode = if f.is_oracle() {
+                    Mode::PerfectPreview
+                } else {
+                    Mode::SampleSpeed
+                };
+                forecaster = Some(f);
+                let nodes = StageScenarios::nodes(plan.points)?;
+                // The truth has no scenarios.
+                paths = (mode == Mode::SampleSpeed).then(|| Paths {
+                    offset_m_s: plan.offset_m_s.clone(),
+                    nodes,
+                    weights: nodes.iter().map(|n| n.1).collect(),
+                });
+                (mode, DecayTable::paper(), SpeedPrediction::Hold)
+            }
         };
         Ok(Self {
             builder,
@@ -132,6 +163,8 @@ impl<'a> StagePredictor<'a> {
             values: Vec::new(),
             held: HeldSpeed::default(),
             scenarios,
+            paths,
+            path_z: 0.0,
         })
     }
 
@@ -262,6 +295,8 @@ impl StagePredictor<'_> {
             recent,
             values,
             scenarios,
+            paths,
+            path_z,
             ..
         } = self;
         let (Some(current), Some(forecaster)) = (known.last(), forecaster.as_mut()) else {
@@ -282,6 +317,14 @@ impl StagePredictor<'_> {
         values.clear();
         values.resize(rest.len() + if samples { 1 } else { 2 }, 0.0);
         forecaster.forecast(recent, values);
+        // A scenario of `Prediction::SampleSpeedPaths`: the forecast moved along its direction.
+        if let Some(paths) = paths.as_ref().filter(|_| samples && *path_z != 0.0) {
+            let last = paths.offset_m_s.last().copied().unwrap_or(0.0);
+            for (i, v) in values.iter_mut().enumerate().skip(1) {
+                let offset = paths.offset_m_s.get(i - 1).copied().unwrap_or(last);
+                *v += *path_z * offset;
+            }
+        }
         let dt = current.dt_s;
         let mut previous: &Stage = first;
         // An expected-cost stage's table is not that of its request: the next stage must not
@@ -447,6 +490,32 @@ pub fn sample_increment_spread(
     series: &[Vec<f64>],
     stages: usize,
 ) -> Result<Vec<f64>, EmsError> {
+    error_spread(spec, series, stages, true)
+}
+
+/// The spread (root-mean-square) of the forecast error of the sampled speeds themselves,
+/// `max(0, forecast v_i) - v_i` for `i = 1..=stages` steps ahead, of `spec` replayed on `series`
+/// as the controller calls it: the [`SpeedPaths::offset_m_s`](crate::SpeedPaths::offset_m_s)
+/// of a [`Prediction::SampleSpeedPaths`] at scale 1.
+///
+/// # Errors
+/// As [`sample_increment_spread`].
+pub fn sample_forecast_spread(
+    spec: &lifedrive_mpc::PredictorSpec,
+    series: &[Vec<f64>],
+    stages: usize,
+) -> Result<Vec<f64>, EmsError> {
+    error_spread(spec, series, stages, false)
+}
+
+/// The RMS forecast error of the samples (or, with `increments`, of their increments) per step
+/// ahead.
+fn error_spread(
+    spec: &lifedrive_mpc::PredictorSpec,
+    series: &[Vec<f64>],
+    stages: usize,
+    increments: bool,
+) -> Result<Vec<f64>, EmsError> {
     if stages == 0 {
         return Err(crate::error::setting(
             "stages",
@@ -473,7 +542,8 @@ pub fn sample_increment_spread(
             let mut before = 0.0;
             for (i, acc) in sum.iter_mut().enumerate() {
                 let error = out[i + 1].max(0.0) - samples[now + i + 1];
-                *acc += (error - before) * (error - before);
+                let e = if increments { error - before } else { error };
+                *acc += e * e;
                 before = error;
             }
             count += 1;
@@ -548,6 +618,26 @@ impl Predictor<Stage> for StagePredictor<'_> {
         if let Some(f) = self.forecaster.as_mut() {
             f.reset();
         }
+    }
+
+    fn scenario_weights(&self) -> &[f64] {
+        self.paths.as_ref().map_or(&[], |p| &p.weights)
+    }
+
+    fn predict_scenario(
+        &mut self,
+        step: usize,
+        known: &[Stage],
+        scenario: usize,
+        out: &mut [Stage],
+    ) {
+        self.path_z = self
+            .paths
+            .as_ref()
+            .and_then(|p| p.nodes.get(scenario))
+            .map_or(0.0, |n| n.0);
+        self.predict(step, known, out);
+        self.path_z = 0.0;
     }
 }
 
@@ -684,6 +774,71 @@ mod tests {
             }
         }
         worst
+    }
+
+    /// A path scenario is the forecast moved by `z` times the offsets (the last one held), the
+    /// centre one the forecast itself, with the Gauss-Hermite weights; bad paths are errors.
+    #[test]
+    fn a_path_scenario_is_the_forecast_moved_along_its_offsets() {
+        use crate::settings::{SpeedPaths, StageScenarios};
+        let ems = Ems::from_dir(
+            concat!(env!("CARGO_MANIFEST_DIR"), "/../../maps/speed4e"),
+            EmsSettings::default(),
+        )
+        .unwrap();
+        let v: Vec<f64> = (0..12).map(|k| 8.0 + 0.5 * f64::from(k)).collect();
+        let cycle = DriveCycle::from_samples("ramp", 1.0, v.clone(), vec![0.0; v.len()]).unwrap();
+        let tables = ems.stage_tables(&cycle).unwrap();
+        let stages = tables.stages();
+        let vehicle = ems.powertrain().vehicle();
+        // Hold the last sample.
+        let spec = PredictorSpec::Arx(
+            Arx::new(ArxSignal::Level, vec![1.0], 0.0, Bounds::default()).unwrap(),
+        );
+        let paths = |offset_m_s: Vec<f64>, points| Prediction::SampleSpeedPaths {
+            spec: spec.clone(),
+            paths: SpeedPaths { offset_m_s, points },
+        };
+        let mut p = StagePredictor::new(ems.builder().unwrap(), vehicle, &paths(vec![0.2, 0.4], 3))
+            .unwrap();
+        let nodes = StageScenarios::nodes(3).unwrap();
+        assert_eq!(
+            p.scenario_weights(),
+            &nodes.iter().map(|n| n.1).collect::<Vec<_>>()[..]
+        );
+        let mut point = vec![Stage::default(); 4];
+        p.predict(5, &stages[5..=5], &mut point);
+        let v0 = end_samples(vehicle, &stages[5]).1;
+        for (s, &(z, _)) in nodes.iter().enumerate() {
+            let mut out = vec![Stage::default(); 4];
+            p.predict_scenario(5, &stages[5..=5], s, &mut out);
+            let sample = [v0, v0 + z * 0.2, v0 + z * 0.4, v0 + z * 0.4];
+            for i in 1..4 {
+                assert_eq!(
+                    out[i].speed_m_s,
+                    0.5 * (sample[i - 1] + sample[i]),
+                    "{s} {i}"
+                );
+            }
+            if z == 0.0 {
+                assert_eq!(out[1].entries, point[1].entries);
+            }
+        }
+        // After a scenario the point forecast is the forecast again.
+        let mut again = vec![Stage::default(); 4];
+        p.predict(5, &stages[5..=5], &mut again);
+        assert_eq!(again[3].speed_m_s, point[3].speed_m_s);
+        for (bad, field) in [
+            (paths(vec![0.2], 4), "paths.points"),
+            (paths(vec![], 3), "paths.offset_m_s"),
+            (paths(vec![0.1, -0.2], 5), "paths.offset_m_s[1]"),
+        ] {
+            let e = StagePredictor::new(ems.builder().unwrap(), vehicle, &bad).err();
+            assert!(
+                matches!(&e, Some(EmsError::Setting { field: f, .. }) if f == field),
+                "{e:?}"
+            );
+        }
     }
 
     #[test]
