@@ -9,7 +9,8 @@
 //! ```
 //!
 //! `two_tank STAGES THREADS` solves the two-tank benchmark (51² × 21²) with the level set;
-//! `hev METHOD` solves DPM's HEV example once with one of the benchmark's methods
+//! `hev METHOD [REPEATS]` solves DPM's HEV example once (or `REPEATS` times, for CPU times of
+//! many solves) with one of the benchmark's methods
 //! (`level_set`, `dpm_level_set`, `dpm_basic`, `dpm_boundary_line_moving`,
 //! `boundary_line_reachability_moving`) and runs its forward pass.
 //!
@@ -92,7 +93,12 @@ fn main() -> Result<(), Box<dyn Error>> {
                     threads: Some(1),
                     ..settings
                 })?;
+            let repeats: usize = arg(2).unwrap_or("1").parse()?;
             let mut solver = Solver::<Hev>::new(p, cycle.len())?;
+            for _ in 1..repeats {
+                let mut sol = solver.solve(&Hev, &cycle, &NoTerminalCost)?;
+                sol.simulate(&[SOC0], mode)?;
+            }
             let mut sol = solver.solve(&Hev, &cycle, &NoTerminalCost)?;
             let t = sol.simulate(&[SOC0], mode)?;
             println!("{:?}, cost {}", t.status(), t.total_cost());
@@ -100,7 +106,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         Some("digest") => digest()?,
         _ => {
             return Err(
-                "usage: profile two_tank [STAGES THREADS] | profile hev [METHOD] | profile digest"
+                "usage: profile two_tank [STAGES THREADS] | profile hev [METHOD [REPEATS]] | profile digest"
                     .into(),
             );
         }
