@@ -240,6 +240,13 @@ pub(crate) trait SmallLocator: Sync {
         self.locate_inside(locs, coords, x)
             .map(|c| interp_small_pair(pairs, &c))
     }
+
+    /// The two uniform axes of this locator, for the AVX2 block kernel (`None`: not two
+    /// uniform axes).
+    #[inline(always)]
+    fn uniform2(&self) -> Option<crate::simd::Uniform2> {
+        None
+    }
 }
 
 /// [`locate_small`] itself, for any mix of axis kinds.
@@ -285,6 +292,17 @@ impl<const D: usize> UniformAxes<D> {
 
 impl<const D: usize> SmallLocator for UniformAxes<D> {
     const AXES: usize = D;
+
+    #[inline(always)]
+    fn uniform2(&self) -> Option<crate::simd::Uniform2> {
+        Some(crate::simd::Uniform2 {
+            lo: self.lo.as_slice().try_into().ok()?,
+            inv_h: self.inv_h.as_slice().try_into().ok()?,
+            last_tol: self.last_tol.as_slice().try_into().ok()?,
+            s1: *self.stride.get(1)?,
+        })
+        .filter(|_| D == 2)
+    }
 
     #[inline(always)]
     fn locate(&self, _locs: &[AxisLoc], _coords: &[f64], x: &[f64]) -> Result<SmallCell, Located> {

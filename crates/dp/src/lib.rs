@@ -1,5 +1,7 @@
 #![doc = include_str!("../README.md")]
-#![forbid(unsafe_code)]
+// `deny`, not `forbid`: one call, into the AVX2 kernel (`simd.rs`), is `unsafe` (the CPU's
+// feature is tested first); see docs/ARCHITECTURE.md.
+#![deny(unsafe_code)]
 #![cfg_attr(
     not(test),
     deny(
@@ -20,6 +22,7 @@ mod line;
 mod model;
 mod policy;
 mod problem;
+mod simd;
 mod solution;
 mod solver;
 

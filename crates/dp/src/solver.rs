@@ -1329,6 +1329,49 @@ impl<'a, L> InterpNext<'a, L> {
                 _ => false,
             }
         };
+        #[cfg(target_arch = "x86_64")]
+        if L::AXES == 2
+            && nx == 2
+            && crate::simd::available()
+            && let Some(u) = locator.uniform2()
+        {
+            // SAFETY: `pairs_block`'s only contract is the CPU feature it is compiled for,
+            // AVX2, which `available` has just tested. This is the crate's one `unsafe`.
+            #[allow(unsafe_code)]
+            let left = unsafe { crate::simd::pairs_block(&u, pairs, RN, xs, costs, ql, ok) };
+            // The groups the kernel left (not all strictly inside) and the controls past its
+            // full groups, state by state as below.
+            let lanes = crate::simd::LANES;
+            let n = costs.len().min(ql.len()).min(ok.len()).min(xs.len() / 2);
+            let full = (n / lanes).min(64);
+            let mut rest = left
+                & if full == 64 {
+                    u64::MAX
+                } else {
+                    (1 << full) - 1
+                };
+            let mut one = |i: usize| {
+                if let (Some(xn), Some(&cost), Some(o), Some(k)) = (
+                    xs.get(2 * i..2 * i + 2),
+                    costs.get(i),
+                    ql.get_mut(i),
+                    ok.get_mut(i),
+                ) {
+                    *k = total(xn, cost, o);
+                }
+            };
+            while rest != 0 {
+                let g = rest.trailing_zeros() as usize;
+                rest &= rest - 1;
+                for i in g * lanes..(g + 1) * lanes {
+                    one(i);
+                }
+            }
+            for i in full * lanes..n {
+                one(i);
+            }
+            return;
+        }
         if L::AXES > 0 && L::AXES == nx {
             // States of a fixed number of coordinates.
             for (((xn, &cost), o), k) in xs.chunks_exact(L::AXES).zip(costs).zip(ql).zip(ok) {
