@@ -81,7 +81,8 @@ pub(crate) fn pairs_block(
     let s1v = _mm256_set1_epi64x(u.s1 as i64);
     let inf = _mm256_set1_pd(f64::INFINITY);
     let neg_inf = _mm256_set1_pd(f64::NEG_INFINITY);
-    let s1 = u.s1;
+    // The window of `s1 + 2` nodes (at least 2: `saturating_add`).
+    let span = u.s1.saturating_add(2);
     let mut left = 0u64;
     let groups = xs
         .chunks_exact(2 * LANES)
@@ -141,7 +142,7 @@ pub(crate) fn pairs_block(
         // One checked window per state, as in `interp_pair_inside`: its first two nodes and
         // its last two.
         let win = |k: usize| {
-            let w = pairs.get(b[k]..)?.get(..s1 + 2)?;
+            let w = pairs.get(b[k]..b[k].wrapping_add(span))?;
             Some((w.first_chunk::<2>()?, w.last_chunk::<2>()?))
         };
         let (Some((p0, q0)), Some((p1, q1)), Some((p2, q2)), Some((p3, q3))) =
