@@ -253,11 +253,14 @@ mod tests {
         for i in 0..400 {
             seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
             let r = (seed >> 11) as f64 / (1u64 << 53) as f64;
+            // Groups of four: of every four groups, the first holds a state on a node, the
+            // second one within the snap tolerance of a node, the fourth one outside and one
+            // NaN, so that the kernel must leave each for its own reason.
             let (a, b) = match i % 16 {
                 0 => (0.2, 0.5),
-                1 => (0.2 + 1e-12, 0.5),
-                2 => (-0.01, r),
-                3 => (f64::NAN, r),
+                4 => (0.2 + 1e-12, 0.6),
+                12 => (-0.01, r),
+                13 => (f64::NAN, r),
                 _ => (r * 1.0, -1.0 + 3.0 * ((r * 7.3).fract())),
             };
             xs.extend([a, b]);
@@ -306,7 +309,7 @@ mod tests {
                 }
             }
             assert!(
-                taken > 20 && left_groups > 10,
+                taken > 10 && left_groups > 10,
                 "{taken} taken, {left_groups} left"
             );
         }
