@@ -21,7 +21,8 @@ use std::time::Instant;
 
 use lifedrive_fatigue::{FailureMode, GearPart, StepDamage};
 use lifedrive_powertrain::{
-    DriveCycle, Infeasible, OperatingPoint, Speed4e, Speed4eAtSpeed, St2Gear, WheelRequest,
+    DriveCycle, Em1Place, Infeasible, OperatingPoint, Speed4e, Speed4eAtSpeed, St2Gear,
+    WheelRequest,
 };
 
 use crate::settings::{BetaScaling, EmsSettings, FlankAccounting, StaticLimits};
@@ -571,6 +572,8 @@ pub(crate) struct StageBuilder<'a> {
     pub(crate) drive: bool,
     /// Multiples of the grid step within EM1's absolute limits, ascending.
     multiples: Vec<f64>,
+    /// Where each multiple lies on EM1's map axes (the same at every speed).
+    places: Vec<Em1Place>,
     layout: ControlLayout,
     em2_inertia_kg_m2: f64,
     ratios: [f64; 2],
@@ -604,10 +607,12 @@ impl<'a> StageBuilder<'a> {
             model.st2_ratio(St2Gear::First).unwrap_or(f64::NAN),
             model.st2_ratio(St2Gear::Second).unwrap_or(f64::NAN),
         ];
+        let slice = model.at_wheel_speed(0.0)?;
+        let places = multiples.iter().map(|&t| slice.em1_place(t)).collect();
         Ok(Self {
             model,
             parts: [sun, pinion],
-            slice: model.at_wheel_speed(0.0)?,
+            slice,
             sun: sun.pitting_step(),
             pinion: pinion.pitting_step(),
             sun_root: sun.bending().map(|b| b.step()),
@@ -617,6 +622,7 @@ impl<'a> StageBuilder<'a> {
             limits: settings.static_limits,
             drive: false,
             multiples,
+            places,
             layout,
             em2_inertia_kg_m2: model.em2().rotor_inertia_kg_m2(),
             ratios,
@@ -815,20 +821,22 @@ impl<'a> StageBuilder<'a> {
         // gears (`operating_point` is `em1_side` then `complete`: the same values).
         let gears = [St2Gear::First, St2Gear::Second]
             .map(|gear| (gear, slice.em2_torque_limits_nm(gear).is_ok()));
-        let torques = std::iter::once(t_min)
-            .chain(
-                self.multiples
-                    .iter()
-                    .copied()
-                    .filter(|&t| t > t_min && t < t_max),
-            )
-            .chain((t_max > t_min).then_some(t_max));
+        // The multiples strictly inside the limits, a run of the ascending list, with their
+        // places found once in `new`.
+        let first = self.multiples.partition_point(|&t| t <= t_min);
+        let inside = first..self.multiples.partition_point(|&t| t < t_max).max(first);
+        let torques = std::iter::once((t_min, None))
+            .chain(self.places[inside].iter().map(|p| (p.torque_nm(), Some(p))))
+            .chain((t_max > t_min).then_some((t_max, None)));
         let any_gear = gears.iter().any(|&(_, open)| open);
-        for (j, t) in torques
+        for (j, (t, place)) in torques
             .enumerate()
             .take(if any_gear { usize::MAX } else { 0 })
         {
-            let em1 = slice.em1_side(t);
+            let em1 = match place {
+                Some(place) => slice.em1_side_at(place),
+                None => slice.em1_side(t),
+            };
             for (g, &(gear, open)) in gears.iter().enumerate() {
                 if !open {
                     continue;

@@ -31,6 +31,8 @@ pub use grid::{Curve1d, CurveView, Map2d, OutOfGrid};
 pub use infeasible::Infeasible;
 pub use lifedrive_load::{LoadOptions, Plausibility, PlausibleRange};
 pub use machine::{ElectricMachine, ElectricMachineSpec, MachineEfficiency, MachineKind};
-pub use speed4e::{Em1Side, MachinePoint, OperatingPoint, Speed4e, Speed4eAtSpeed, St2Gear};
+pub use speed4e::{
+    Em1Place, Em1Side, MachinePoint, OperatingPoint, Speed4e, Speed4eAtSpeed, St2Gear,
+};
 pub use transmission::{Gear, Transmission};
 pub use vehicle::{RoadLoad, RollingResistance, Vehicle, WheelRequest};

@@ -119,6 +119,26 @@ impl Em1Side {
     }
 }
 
+/// Where an EM1 torque lies on the torque axes of EM1's and ST1's maps
+/// ([`Speed4eAtSpeed::em1_place`]): it depends on the torque alone, not on the speed, so a
+/// caller evaluating a fixed grid of torques at many speeds finds it once per torque
+/// ([`Speed4eAtSpeed::em1_side_at`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Em1Place {
+    torque_nm: f64,
+    machine: (usize, f64),
+    inverter: (usize, f64),
+    gear: (usize, f64),
+}
+
+impl Em1Place {
+    /// The torque placed, N m.
+    #[must_use]
+    pub fn torque_nm(&self) -> f64 {
+        self.torque_nm
+    }
+}
+
 /// A feasible operating point with every power and loss (all in W, losses `>= 0`).
 ///
 /// Energy balance: `battery.terminal_power_w == wheel_power_w() + total_loss_w()
@@ -573,13 +593,25 @@ impl<'a> PathAtSpeed<'a> {
     /// torque axis is `at`.
     #[inline]
     fn machine_point(&self, torque_nm: f64, at: (usize, f64)) -> MachinePoint {
-        let machine_loss_w = lerp_at(&self.machine_loss_w, at);
-        let at = if self.shared_axis {
+        let at_inverter = if self.shared_axis {
             at
         } else {
             self.inverter_axis.locate(torque_nm)
         };
-        let inverter_loss_w = lerp_at(&self.inverter_loss_w, at);
+        self.machine_point_at(torque_nm, at, at_inverter)
+    }
+
+    /// The machine point for `torque_nm`, whose places on the machine and
+    /// inverter maps' torque axes are `at` and `at_inverter`.
+    #[inline]
+    fn machine_point_at(
+        &self,
+        torque_nm: f64,
+        at: (usize, f64),
+        at_inverter: (usize, f64),
+    ) -> MachinePoint {
+        let machine_loss_w = lerp_at(&self.machine_loss_w, at);
+        let inverter_loss_w = lerp_at(&self.inverter_loss_w, at_inverter);
         MachinePoint {
             speed_rad_s: self.speed_rad_s,
             torque_nm,
@@ -815,6 +847,13 @@ impl<'a> Speed4eAtSpeed<'a> {
     /// EM1's over-speed or torque limit as an [`Infeasible`].
     #[inline(always)]
     pub fn em1_side(&self, em1_torque_nm: f64) -> Result<Em1Side, Infeasible> {
+        self.check_em1(em1_torque_nm)?;
+        Ok(self.em1_side_unchecked(&self.em1_place(em1_torque_nm)))
+    }
+
+    /// EM1's over-speed and torque limits for `em1_torque_nm`.
+    #[inline(always)]
+    fn check_em1(&self, em1_torque_nm: f64) -> Result<(), Infeasible> {
         let em1 = &self.em1;
         if let Some(over) = em1.over_speed {
             return Err(over);
@@ -832,18 +871,57 @@ impl<'a> Speed4eAtSpeed<'a> {
                 min_nm: em1.min_torque_nm,
             });
         }
-        let at_machine = em1.machine_axis.locate(em1_torque_nm);
-        let at_gear = if em1.gear_shares_machine_axis {
-            at_machine
+        Ok(())
+    }
+
+    /// Where `em1_torque_nm` lies on EM1's map axes, for [`Speed4eAtSpeed::em1_side_at`]:
+    /// the same at every speed of this model.
+    #[must_use]
+    #[inline]
+    pub fn em1_place(&self, em1_torque_nm: f64) -> Em1Place {
+        let em1 = &self.em1;
+        let machine = em1.machine_axis.locate(em1_torque_nm);
+        let gear = if em1.gear_shares_machine_axis {
+            machine
         } else {
             em1.gear_axis.locate(em1_torque_nm)
         };
-        let st1_loss_nm = lerp_at(&em1.gear_loss_nm, at_gear);
-        Ok(Em1Side {
-            st1_output_torque_nm: em1.ratio * (em1_torque_nm - st1_loss_nm),
+        let inverter = if em1.shared_axis {
+            machine
+        } else {
+            em1.inverter_axis.locate(em1_torque_nm)
+        };
+        Em1Place {
+            torque_nm: em1_torque_nm,
+            machine,
+            inverter,
+            gear,
+        }
+    }
+
+    /// [`Speed4eAtSpeed::em1_side`] of the torque `place` was found for (by
+    /// [`Speed4eAtSpeed::em1_place`] of a slice of the same model): the same value, bit for
+    /// bit, without locating the torque again.
+    ///
+    /// # Errors
+    /// As [`Speed4eAtSpeed::em1_side`].
+    #[inline(always)]
+    pub fn em1_side_at(&self, place: &Em1Place) -> Result<Em1Side, Infeasible> {
+        self.check_em1(place.torque_nm)?;
+        Ok(self.em1_side_unchecked(place))
+    }
+
+    /// EM1's side at a placed torque within its limits.
+    #[inline(always)]
+    fn em1_side_unchecked(&self, place: &Em1Place) -> Em1Side {
+        let em1 = &self.em1;
+        let t = place.torque_nm;
+        let st1_loss_nm = lerp_at(&em1.gear_loss_nm, place.gear);
+        Em1Side {
+            st1_output_torque_nm: em1.ratio * (t - st1_loss_nm),
             st1_loss_nm,
-            point: em1.machine_point(em1_torque_nm, at_machine),
-        })
+            point: em1.machine_point_at(t, place.machine, place.inverter),
+        }
     }
 
     /// The operating point of `em1` (from [`Speed4eAtSpeed::em1_side`] at this

@@ -122,6 +122,25 @@ proptest! {
     }
 
     #[test]
+    fn a_placed_em1_torque_gives_em1_side_bit_for_bit(
+        first_speed in 0.0f64..119.0,
+        wheel_speed in 0.0f64..119.0,
+        em1_torque in -70.0f64..70.0,
+    ) {
+        let m = model();
+        let mut slice = m.at_wheel_speed(first_speed).unwrap();
+        let place = slice.em1_place(em1_torque);
+        slice.set_wheel_speed(wheel_speed).unwrap();
+        prop_assert_eq!(place.torque_nm().to_bits(), em1_torque.to_bits());
+        let (at, direct) = (slice.em1_side_at(&place), slice.em1_side(em1_torque));
+        prop_assert_eq!(at, direct);
+        if let (Ok(at), Ok(direct)) = (at, direct) {
+            prop_assert_eq!(at.point.electric_power_w.to_bits(), direct.point.electric_power_w.to_bits());
+            prop_assert_eq!(at.st1_output_torque_nm.to_bits(), direct.st1_output_torque_nm.to_bits());
+        }
+    }
+
+    #[test]
     fn eq3_inverse_round_trips(
         wheel_speed in 0.0f64..119.0,
         em2_torque in -43.0f64..43.0,
