@@ -471,9 +471,16 @@ impl Map2d {
     /// As [`Map2d::fill_row_at_x`], clamping `x` to the axis whatever the policy.
     pub(crate) fn fill_row_at_x_clamped(&self, x: f64, out: &mut Vec<f64>) {
         let x = x.clamp(self.x[0], self.x[self.x.len() - 1]);
-        let ny = self.y.len();
         let i = segment(&self.x, x);
-        let t = weight(self.x[i], self.x[i + 1], x);
+        self.fill_row_in_segment(i, weight(self.x[i], self.x[i + 1], x), out);
+    }
+
+    /// [`Map2d::fill_row_at_x_clamped`] at weight `t` in the segment `i` of the `x` axis (the
+    /// segment and weight of the clamped `x`, [`segment`] and [`weight`]'s), found by a caller
+    /// that places one speed on several maps with the same axis. `i` must be a segment
+    /// (`i + 1 < x.len()`).
+    pub(crate) fn fill_row_in_segment(&self, i: usize, t: f64, out: &mut Vec<f64>) {
+        let ny = self.y.len();
         let (lo, hi) = (
             &self.z[i * ny..(i + 1) * ny],
             &self.z[(i + 1) * ny..(i + 2) * ny],

@@ -523,6 +523,13 @@ struct PathAtSpeed<'a> {
     gear_net_nm: Vec<f64>,
     /// Segments per N m of `gear_net_nm`'s span: [`PathAtSpeed::invert`]'s first guess.
     gear_net_density: f64,
+    /// The speed axis of the machine's loss map, and whether the inverter's and the gear's
+    /// loss maps have it too (then one speed is placed once for the three rows).
+    speed_axis: Axis<'a>,
+    rows_share_speed_axis: bool,
+    /// The speed axis of the machine's maximum torque curve, and whether its minimum has it.
+    limit_axis: Axis<'a>,
+    limits_share_axis: bool,
 }
 
 impl<'a> PathAtSpeed<'a> {
@@ -545,6 +552,11 @@ impl<'a> PathAtSpeed<'a> {
             gear_loss_nm: Vec::new(),
             gear_net_nm: Vec::new(),
             gear_net_density: 0.0,
+            speed_axis: Axis::new(machine.machine_loss_w().x()),
+            rows_share_speed_axis: machine.machine_loss_w().x() == machine.inverter_loss_w().x()
+                && machine.machine_loss_w().x() == gear.loss_torque_nm().x(),
+            limit_axis: Axis::new(machine.max_torque_nm().x()),
+            limits_share_axis: machine.min_torque_nm().x() == machine.max_torque_nm().x(),
         }
     }
 
@@ -564,16 +576,38 @@ impl<'a> PathAtSpeed<'a> {
         if over_speed.is_some() {
             return;
         }
-        self.min_torque_nm = machine.min_torque_nm().eval_clamped(speed_rad_s);
-        self.max_torque_nm = machine.max_torque_nm().eval_clamped(speed_rad_s);
-        machine
-            .machine_loss_w()
-            .fill_row_at_x_clamped(speed_rad_s, &mut self.machine_loss_w);
-        machine
-            .inverter_loss_w()
-            .fill_row_at_x_clamped(speed_rad_s, &mut self.inverter_loss_w);
+        // Where the axes are shared the speed is placed once: `Axis::locate` is the clamp,
+        // segment and weight that `eval_clamped` and `fill_row_at_x_clamped` find (the same
+        // bits).
+        let (min, max) = (machine.min_torque_nm(), machine.max_torque_nm());
+        if self.limits_share_axis {
+            let (j, t) = self.limit_axis.locate(speed_rad_s);
+            let (lo, hi) = (min.y(), max.y());
+            self.min_torque_nm = lerp(lo[j], lo[j + 1], t);
+            self.max_torque_nm = lerp(hi[j], hi[j + 1], t);
+        } else {
+            self.min_torque_nm = min.eval_clamped(speed_rad_s);
+            self.max_torque_nm = max.eval_clamped(speed_rad_s);
+        }
         let map = gear.loss_torque_nm();
-        map.fill_row_at_x_clamped(speed_rad_s, &mut self.gear_loss_nm);
+        if self.rows_share_speed_axis {
+            let (i, t) = self.speed_axis.locate(speed_rad_s);
+            machine
+                .machine_loss_w()
+                .fill_row_in_segment(i, t, &mut self.machine_loss_w);
+            machine
+                .inverter_loss_w()
+                .fill_row_in_segment(i, t, &mut self.inverter_loss_w);
+            map.fill_row_in_segment(i, t, &mut self.gear_loss_nm);
+        } else {
+            machine
+                .machine_loss_w()
+                .fill_row_at_x_clamped(speed_rad_s, &mut self.machine_loss_w);
+            machine
+                .inverter_loss_w()
+                .fill_row_at_x_clamped(speed_rad_s, &mut self.inverter_loss_w);
+            map.fill_row_at_x_clamped(speed_rad_s, &mut self.gear_loss_nm);
+        }
         if speed_rad_s == 0.0 {
             // At rest there is no loss torque, as in `Gear::loss_torque_at`.
             self.gear_loss_nm.iter_mut().for_each(|l| *l = 0.0);

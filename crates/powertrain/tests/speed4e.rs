@@ -141,6 +141,27 @@ proptest! {
     }
 
     #[test]
+    fn a_slices_limits_are_the_curves_bit_for_bit(wheel_speed in 0.0f64..119.0) {
+        let m = model();
+        let mut slice = m.at_wheel_speed(0.0).unwrap();
+        slice.set_wheel_speed(wheel_speed).unwrap();
+        let bits = |(lo, hi): (f64, f64)| (lo.to_bits(), hi.to_bits());
+        let w1 = wheel_speed * m.st1().gears()[0].ratio();
+        let curves = |speed: f64, em: &lifedrive_powertrain::ElectricMachine| {
+            (em.min_torque_nm().eval_clamped(speed), em.max_torque_nm().eval_clamped(speed))
+        };
+        if let Ok(limits) = slice.em1_torque_limits_nm() {
+            prop_assert_eq!(bits(limits), bits(curves(w1, m.em1())));
+        }
+        for gear in [St2Gear::First, St2Gear::Second] {
+            let w2 = wheel_speed * m.st2_ratio(gear).unwrap();
+            if let Ok(limits) = slice.em2_torque_limits_nm(gear) {
+                prop_assert_eq!(bits(limits), bits(curves(w2, m.em2())));
+            }
+        }
+    }
+
+    #[test]
     fn eq3_inverse_round_trips(
         wheel_speed in 0.0f64..119.0,
         em2_torque in -43.0f64..43.0,
