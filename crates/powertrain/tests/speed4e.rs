@@ -122,6 +122,46 @@ proptest! {
     }
 
     #[test]
+    fn a_placed_em1_torque_gives_em1_side_bit_for_bit(
+        first_speed in 0.0f64..119.0,
+        wheel_speed in 0.0f64..119.0,
+        em1_torque in -70.0f64..70.0,
+    ) {
+        let m = model();
+        let mut slice = m.at_wheel_speed(first_speed).unwrap();
+        let place = slice.em1_place(em1_torque);
+        slice.set_wheel_speed(wheel_speed).unwrap();
+        prop_assert_eq!(place.torque_nm().to_bits(), em1_torque.to_bits());
+        let (at, direct) = (slice.em1_side_at(&place), slice.em1_side(em1_torque));
+        prop_assert_eq!(at, direct);
+        if let (Ok(at), Ok(direct)) = (at, direct) {
+            prop_assert_eq!(at.point.electric_power_w.to_bits(), direct.point.electric_power_w.to_bits());
+            prop_assert_eq!(at.st1_output_torque_nm.to_bits(), direct.st1_output_torque_nm.to_bits());
+        }
+    }
+
+    #[test]
+    fn a_slices_limits_are_the_curves_bit_for_bit(wheel_speed in 0.0f64..119.0) {
+        let m = model();
+        let mut slice = m.at_wheel_speed(0.0).unwrap();
+        slice.set_wheel_speed(wheel_speed).unwrap();
+        let bits = |(lo, hi): (f64, f64)| (lo.to_bits(), hi.to_bits());
+        let w1 = wheel_speed * m.st1().gears()[0].ratio();
+        let curves = |speed: f64, em: &lifedrive_powertrain::ElectricMachine| {
+            (em.min_torque_nm().eval_clamped(speed), em.max_torque_nm().eval_clamped(speed))
+        };
+        if let Ok(limits) = slice.em1_torque_limits_nm() {
+            prop_assert_eq!(bits(limits), bits(curves(w1, m.em1())));
+        }
+        for gear in [St2Gear::First, St2Gear::Second] {
+            let w2 = wheel_speed * m.st2_ratio(gear).unwrap();
+            if let Ok(limits) = slice.em2_torque_limits_nm(gear) {
+                prop_assert_eq!(bits(limits), bits(curves(w2, m.em2())));
+            }
+        }
+    }
+
+    #[test]
     fn eq3_inverse_round_trips(
         wheel_speed in 0.0f64..119.0,
         em2_torque in -43.0f64..43.0,
