@@ -776,11 +776,8 @@ mod tests {
         worst
     }
 
-    /// A path scenario is the forecast moved by `z` times the offsets (the last one held), the
-    /// centre one the forecast itself, with the Gauss-Hermite weights; bad paths are errors.
-    #[test]
-    fn a_path_scenario_is_the_forecast_moved_along_its_offsets() {
-        use crate::settings::{SpeedPaths, StageScenarios};
+    /// The committed maps' problem and the tables of a 12-s ramp from 8 m/s at 0.5 m/s^2.
+    fn ramp() -> (Ems, StageTables) {
         let ems = Ems::from_dir(
             concat!(env!("CARGO_MANIFEST_DIR"), "/../../maps/speed4e"),
             EmsSettings::default(),
@@ -789,12 +786,23 @@ mod tests {
         let v: Vec<f64> = (0..12).map(|k| 8.0 + 0.5 * f64::from(k)).collect();
         let cycle = DriveCycle::from_samples("ramp", 1.0, v.clone(), vec![0.0; v.len()]).unwrap();
         let tables = ems.stage_tables(&cycle).unwrap();
+        (ems, tables)
+    }
+
+    /// An AR(1) on the levels with coefficient 1: the last sample held.
+    fn hold_last_sample() -> PredictorSpec {
+        PredictorSpec::Arx(Arx::new(ArxSignal::Level, vec![1.0], 0.0, Bounds::default()).unwrap())
+    }
+
+    /// A path scenario is the forecast moved by `z` times the offsets (the last one held), the
+    /// centre one the forecast itself, with the Gauss-Hermite weights; bad paths are errors.
+    #[test]
+    fn a_path_scenario_is_the_forecast_moved_along_its_offsets() {
+        use crate::settings::{SpeedPaths, StageScenarios};
+        let (ems, tables) = ramp();
         let stages = tables.stages();
         let vehicle = ems.powertrain().vehicle();
-        // Hold the last sample.
-        let spec = PredictorSpec::Arx(
-            Arx::new(ArxSignal::Level, vec![1.0], 0.0, Bounds::default()).unwrap(),
-        );
+        let spec = hold_last_sample();
         let paths = |offset_m_s: Vec<f64>, points| Prediction::SampleSpeedPaths {
             spec: spec.clone(),
             paths: SpeedPaths { offset_m_s, points },
@@ -844,20 +852,11 @@ mod tests {
     #[test]
     fn an_expected_stage_is_the_weighted_mean_of_its_scenarios_tables() {
         use crate::settings::{ScenarioGap, StageScenarios};
-        let ems = Ems::from_dir(
-            concat!(env!("CARGO_MANIFEST_DIR"), "/../../maps/speed4e"),
-            EmsSettings::default(),
-        )
-        .unwrap();
-        let v: Vec<f64> = (0..12).map(|k| 8.0 + 0.5 * f64::from(k)).collect();
-        let cycle = DriveCycle::from_samples("ramp", 1.0, v.clone(), vec![0.0; v.len()]).unwrap();
-        let tables = ems.stage_tables(&cycle).unwrap();
+        let (ems, tables) = ramp();
         let stages = tables.stages();
         let vehicle = ems.powertrain().vehicle();
         // Hold the last sample: stage 1 runs from v(6) to v(6), its scenarios to v(6) +- z s.
-        let spec = PredictorSpec::Arx(
-            Arx::new(ArxSignal::Level, vec![1.0], 0.0, Bounds::default()).unwrap(),
-        );
+        let spec = hold_last_sample();
         let spread = 0.3;
         let predict = |points: usize, spread: f64| {
             let prediction = Prediction::SampleSpeedScenarios {
