@@ -99,6 +99,23 @@ pub struct MarkovChain {
     /// inside the settings' predictor enums, which stay small).
     #[serde(skip)]
     sparse: Scratch<Box<SparseRows>>,
+    /// The increments of the forecast path from each start class, filled a class at a time.
+    #[serde(skip)]
+    paths: Scratch<Paths>,
+}
+
+/// The increments a forecast adds from each start class, `steps` per class: they depend on
+/// the start class alone (the value only accumulates them, clamped), so each class's are
+/// computed once, on its first forecast, and a step only sums them.
+#[derive(Debug, Clone, Default)]
+struct Paths {
+    /// Increments per class (the longest horizon asked so far, less the measured value).
+    steps: usize,
+    /// The path they were computed for.
+    path: MarkovPath,
+    /// Row `s` is `increments[s * steps..(s + 1) * steps]`, valid where `known[s]`.
+    increments: Vec<f64>,
+    known: Vec<bool>,
 }
 
 /// The nonzero entries of a row-major square matrix, row by row (compressed sparse rows).
@@ -232,6 +249,7 @@ impl MarkovChain {
             mean_increment,
             scratch: Scratch::default(),
             sparse: Scratch::default(),
+            paths: Scratch::default(),
         })
     }
 
@@ -259,6 +277,51 @@ impl MarkovChain {
     /// The class of the value `v` reached with increment `dv`.
     pub fn class(&self, v: f64, dv: f64) -> usize {
         self.values.bin(v) * self.increments.count + self.increments.bin(dv)
+    }
+
+    /// The first `steps` increments of the forecast path from class `start` (fewer if the
+    /// class is out of range): computed on the class's first forecast, for the longest horizon
+    /// asked so far (a longer one recomputes the table once; a shorter one reads a prefix, the
+    /// same values, as a path's increments do not depend on its length).
+    fn increments_from(&mut self, start: usize, steps: usize) -> &[f64] {
+        let n = self.classes();
+        let paths = &mut self.paths.0;
+        if steps > paths.steps || paths.path != self.path || paths.known.len() != n {
+            paths.steps = steps.max(paths.steps);
+            paths.path = self.path;
+            paths.increments.clear();
+            paths.increments.resize(n * paths.steps, 0.0);
+            paths.known.clear();
+            paths.known.resize(n, false);
+        }
+        let width = paths.steps;
+        let row = start * width..(start + 1) * width;
+        if paths.known.get(start) == Some(&false)
+            && let Some(incs) = paths.increments.get_mut(row.clone())
+        {
+            match self.path {
+                MarkovPath::MostLikely => {
+                    most_likely_increments(&self.transition, &self.mean_increment, n, start, incs);
+                }
+                MarkovPath::Expected => {
+                    let sparse = &mut self.sparse.0;
+                    sparse.ensure(&self.transition, n);
+                    expected_increments(
+                        sparse,
+                        &mut self.scratch.0,
+                        &self.mean_increment,
+                        n,
+                        start,
+                        incs,
+                    );
+                }
+            }
+            paths.known[start] = true;
+        }
+        paths
+            .increments
+            .get(row.start..row.start + steps)
+            .unwrap_or(&[])
     }
 
     /// Checks a deserialised chain: classes, sizes, and rows that are probability
@@ -309,94 +372,111 @@ impl Forecaster for MarkovChain {
             [.., before, now] => now - before,
             _ => 0.0,
         };
-        let n = self.classes();
         let start = self.class(v0, dv);
+        let bounds = self.bounds;
+        let steps = out.len().saturating_sub(1);
+        let increments = self.increments_from(start, steps);
         let mut value = v0;
-        match self.path {
-            MarkovPath::MostLikely => {
-                let mut s = start;
-                for (i, o) in out.iter_mut().enumerate() {
-                    if i > 0 {
-                        let row = self.transition.get(s * n..(s + 1) * n).unwrap_or(&[]);
-                        // The first of the most probable classes (rows are distributions).
-                        let mut best = s;
-                        let mut p_best = -1.0;
-                        for (c, &p) in row.iter().enumerate() {
-                            if p > p_best {
-                                best = c;
-                                p_best = p;
-                            }
-                        }
-                        s = best;
-                        let dv = self.mean_increment.get(s).copied().unwrap_or(0.0);
-                        value = self.bounds.clamp(value + dv);
-                    }
-                    *o = value;
-                }
+        for (i, o) in out.iter_mut().enumerate() {
+            if let Some(dv) = i.checked_sub(1).and_then(|k| increments.get(k)) {
+                value = bounds.clamp(value + dv);
             }
-            MarkovPath::Expected => {
-                let sparse = &mut self.sparse.0;
-                sparse.ensure(&self.transition, n);
-                let (p, q) = &mut self.scratch.0;
-                p.clear();
-                p.resize(n, 0.0);
-                q.clear();
-                q.resize(n, 0.0);
-                if let Some(p0) = p.get_mut(start) {
-                    *p0 = 1.0;
-                }
-                // Where `p` and `q` may be nonzero (both are exactly 0 outside): the product
-                // and the expected increment visit only that range.
-                let mut p_range = start..(start + 1).min(n);
-                let mut q_range = 0..0;
-                for (i, o) in out.iter_mut().enumerate() {
-                    if i > 0 {
-                        q.get_mut(q_range.clone())
-                            .into_iter()
-                            .for_each(|q| q.fill(0.0));
-                        let (mut lo, mut hi) = (n, 0);
-                        let support = p.get(p_range.clone()).unwrap_or(&[]);
-                        for (s, &ps) in (p_range.start..).zip(support) {
-                            if ps == 0.0 {
-                                continue;
-                            }
-                            // Only the row's nonzero entries: the same sums as the
-                            // dense product (see `SparseRows`).
-                            let (columns, values) = sparse.row(s);
-                            if let (Some(&first), Some(&last)) = (columns.first(), columns.last()) {
-                                lo = lo.min(first);
-                                hi = hi.max(last + 1);
-                            }
-                            for (&c, &pc) in columns.iter().zip(values) {
-                                if let Some(qc) = q.get_mut(c) {
-                                    *qc += ps * pc;
-                                }
-                            }
-                        }
-                        std::mem::swap(p, q);
-                        q_range = p_range;
-                        p_range = lo.min(hi)..hi;
-                        let dot = |r: std::ops::Range<usize>| -> f64 {
-                            let (a, b) = (p.get(r.clone()), self.mean_increment.get(r));
-                            a.zip(b)
-                                .map_or(0.0, |(a, b)| a.iter().zip(b).map(|(a, b)| a * b).sum())
-                        };
-                        // The terms outside the range are zeros, which change no sum but an
-                        // all-zero one's sign: then the whole sum, as the dense product.
-                        let mut expected = dot(p_range.clone());
-                        if expected == 0.0 {
-                            expected = dot(0..n);
-                        }
-                        value = self.bounds.clamp(value + expected);
-                    }
-                    *o = value;
-                }
-            }
+            *o = value;
         }
     }
 
     fn history(&self) -> usize {
         2
+    }
+}
+
+/// The increments of the most likely path from class `start` (`transition` row-major, `n`
+/// classes), into `out`: at each step the most probable next class (the first of equals) and
+/// its mean increment.
+fn most_likely_increments(
+    transition: &[f64],
+    mean_increment: &[f64],
+    n: usize,
+    start: usize,
+    out: &mut [f64],
+) {
+    let mut s = start;
+    for o in out.iter_mut() {
+        let row = transition.get(s * n..(s + 1) * n).unwrap_or(&[]);
+        // The first of the most probable classes (rows are distributions).
+        let mut best = s;
+        let mut p_best = -1.0;
+        for (c, &p) in row.iter().enumerate() {
+            if p > p_best {
+                best = c;
+                p_best = p;
+            }
+        }
+        s = best;
+        *o = mean_increment.get(s).copied().unwrap_or(0.0);
+    }
+}
+
+/// The increments of the expected path from class `start`, into `out`: the class
+/// distribution propagated through the chain (`sparse`, its nonzero entries) and, at each
+/// step, its expected increment (`n` classes). `scratch` holds the two distributions.
+fn expected_increments(
+    sparse: &SparseRows,
+    (p, q): &mut (Vec<f64>, Vec<f64>),
+    mean_increment: &[f64],
+    n: usize,
+    start: usize,
+    out: &mut [f64],
+) {
+    p.clear();
+    p.resize(n, 0.0);
+    q.clear();
+    q.resize(n, 0.0);
+    if let Some(p0) = p.get_mut(start) {
+        *p0 = 1.0;
+    }
+    // Where `p` and `q` may be nonzero (both are exactly 0 outside): the product and the
+    // expected increment visit only that range.
+    let mut p_range = start..(start + 1).min(n);
+    let mut q_range = 0..0;
+    for o in out.iter_mut() {
+        q.get_mut(q_range.clone())
+            .into_iter()
+            .for_each(|q| q.fill(0.0));
+        let (mut lo, mut hi) = (n, 0);
+        let support = p.get(p_range.clone()).unwrap_or(&[]);
+        for (s, &ps) in (p_range.start..).zip(support) {
+            if ps == 0.0 {
+                continue;
+            }
+            // Only the row's nonzero entries: the same sums as the dense product (see
+            // `SparseRows`).
+            let (columns, values) = sparse.row(s);
+            if let (Some(&first), Some(&last)) = (columns.first(), columns.last()) {
+                lo = lo.min(first);
+                hi = hi.max(last + 1);
+            }
+            for (&c, &pc) in columns.iter().zip(values) {
+                if let Some(qc) = q.get_mut(c) {
+                    *qc += ps * pc;
+                }
+            }
+        }
+        std::mem::swap(p, q);
+        q_range = p_range;
+        p_range = lo.min(hi)..hi;
+        let dot = |r: std::ops::Range<usize>| -> f64 {
+            let (a, b) = (p.get(r.clone()), mean_increment.get(r));
+            a.zip(b)
+                .map_or(0.0, |(a, b)| a.iter().zip(b).map(|(a, b)| a * b).sum())
+        };
+        // The terms outside the range are zeros, which change no sum but an all-zero one's
+        // sign: then the whole sum, as the dense product.
+        let mut expected = dot(p_range.clone());
+        if expected == 0.0 {
+            expected = dot(0..n);
+        }
+        *o = expected;
     }
 }
 
@@ -515,6 +595,155 @@ mod tests {
             chain.forecast(recent, &mut sparse);
             dense_expected(&chain, recent, &mut dense);
             assert_eq!(sparse.map(f64::to_bits), dense.map(f64::to_bits), "t = {t}");
+        }
+        Ok(())
+    }
+
+    /// The forecast as it was computed before the per-class paths: every step propagates the
+    /// distribution (or walks the most likely classes) from the start class.
+    fn stepwise_forecast(chain: &mut MarkovChain, recent: &[f64], out: &mut [f64]) {
+        let Some(&v0) = recent.last() else {
+            return;
+        };
+        let dv = match recent {
+            [.., before, now] => now - before,
+            _ => 0.0,
+        };
+        let n = chain.classes();
+        let start = chain.class(v0, dv);
+        let mut value = v0;
+        match chain.path {
+            MarkovPath::MostLikely => {
+                let mut s = start;
+                for (i, o) in out.iter_mut().enumerate() {
+                    if i > 0 {
+                        let row = chain.transition.get(s * n..(s + 1) * n).unwrap_or(&[]);
+                        // The first of the most probable classes (rows are distributions).
+                        let mut best = s;
+                        let mut p_best = -1.0;
+                        for (c, &p) in row.iter().enumerate() {
+                            if p > p_best {
+                                best = c;
+                                p_best = p;
+                            }
+                        }
+                        s = best;
+                        let dv = chain.mean_increment.get(s).copied().unwrap_or(0.0);
+                        value = chain.bounds.clamp(value + dv);
+                    }
+                    *o = value;
+                }
+            }
+            MarkovPath::Expected => {
+                let sparse = &mut chain.sparse.0;
+                sparse.ensure(&chain.transition, n);
+                let (p, q) = &mut chain.scratch.0;
+                p.clear();
+                p.resize(n, 0.0);
+                q.clear();
+                q.resize(n, 0.0);
+                if let Some(p0) = p.get_mut(start) {
+                    *p0 = 1.0;
+                }
+                // Where `p` and `q` may be nonzero (both are exactly 0 outside): the product
+                // and the expected increment visit only that range.
+                let mut p_range = start..(start + 1).min(n);
+                let mut q_range = 0..0;
+                for (i, o) in out.iter_mut().enumerate() {
+                    if i > 0 {
+                        q.get_mut(q_range.clone())
+                            .into_iter()
+                            .for_each(|q| q.fill(0.0));
+                        let (mut lo, mut hi) = (n, 0);
+                        let support = p.get(p_range.clone()).unwrap_or(&[]);
+                        for (s, &ps) in (p_range.start..).zip(support) {
+                            if ps == 0.0 {
+                                continue;
+                            }
+                            // Only the row's nonzero entries: the same sums as the
+                            // dense product (see `SparseRows`).
+                            let (columns, values) = sparse.row(s);
+                            if let (Some(&first), Some(&last)) = (columns.first(), columns.last()) {
+                                lo = lo.min(first);
+                                hi = hi.max(last + 1);
+                            }
+                            for (&c, &pc) in columns.iter().zip(values) {
+                                if let Some(qc) = q.get_mut(c) {
+                                    *qc += ps * pc;
+                                }
+                            }
+                        }
+                        std::mem::swap(p, q);
+                        q_range = p_range;
+                        p_range = lo.min(hi)..hi;
+                        let dot = |r: std::ops::Range<usize>| -> f64 {
+                            let (a, b) = (p.get(r.clone()), chain.mean_increment.get(r));
+                            a.zip(b)
+                                .map_or(0.0, |(a, b)| a.iter().zip(b).map(|(a, b)| a * b).sum())
+                        };
+                        // The terms outside the range are zeros, which change no sum but an
+                        // all-zero one's sign: then the whole sum, as the dense product.
+                        let mut expected = dot(p_range.clone());
+                        if expected == 0.0 {
+                            expected = dot(0..n);
+                        }
+                        value = chain.bounds.clamp(value + expected);
+                    }
+                    *o = value;
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_per_class_paths_give_the_stepwise_forecast_bit_for_bit() -> Result<(), MpcError> {
+        let trips: Vec<Vec<f64>> = (0..3)
+            .map(|k| {
+                (0..300)
+                    .map(|t| {
+                        let t = f64::from(t);
+                        (10.0 + 8.0 * (t / (5.0 + f64::from(k))).sin() + 2.5 * (t / 1.7).cos())
+                            .max(0.0)
+                    })
+                    .collect()
+            })
+            .collect();
+        let series: Vec<&[f64]> = trips.iter().map(Vec::as_slice).collect();
+        for path in [MarkovPath::Expected, MarkovPath::MostLikely] {
+            let fitted = MarkovChain::fit(
+                Classes::new(0.0, 20.0, 12),
+                Classes::new(-3.0, 3.0, 7),
+                path,
+                Bounds::new(0.0, 18.0),
+                &series,
+            )?;
+            let mut chain = fitted.clone();
+            let mut reference = fitted;
+            // Horizons that shrink and grow (a longer one rebuilds the table), over every
+            // sample of a trip, so that classes are met first and again.
+            for (t, len) in (1..trips[1].len()).zip([9, 9, 4, 12, 1, 0, 9].into_iter().cycle()) {
+                let recent = &trips[1][t - 1..=t];
+                let mut new = vec![0.0; len];
+                let mut old = vec![0.0; len];
+                chain.forecast(recent, &mut new);
+                stepwise_forecast(&mut reference, recent, &mut old);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&new), bits(&old), "{path:?}, t = {t}, {len} steps");
+            }
+            // A path changed after forecasts: the table follows it.
+            let mut other = chain.clone().with_path(match path {
+                MarkovPath::Expected => MarkovPath::MostLikely,
+                _ => MarkovPath::Expected,
+            });
+            let mut reference = other.clone();
+            let (mut new, mut old) = ([0.0; 9], [0.0; 9]);
+            other.forecast(&trips[0][10..=11], &mut new);
+            stepwise_forecast(&mut reference, &trips[0][10..=11], &mut old);
+            assert_eq!(
+                new.map(f64::to_bits),
+                old.map(f64::to_bits),
+                "{path:?} switched"
+            );
         }
         Ok(())
     }
