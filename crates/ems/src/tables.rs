@@ -554,6 +554,26 @@ struct Side {
     over: u8,
 }
 
+/// The grid of a stage's gears as [`StageBuilder::fill_exact`] lays it out: the lower limit,
+/// then the multiples from index `first` on, then the upper limit.
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    first: usize,
+}
+
+/// What of the sun's side depends on one of EM1's grid torques alone
+/// ([`StageBuilder::sun_cycle`]): a stage multiplies it by its load cycles.
+#[derive(Debug, Clone, Copy)]
+struct SunCycle {
+    /// The torque's bits (the grid torque it was computed for).
+    torque_bits: u64,
+    /// The flank's and the root's damage of one load cycle ([`StepDamage::cycle_damage`]).
+    pitting: f64,
+    bending: f64,
+    /// The static-limit bits.
+    over: u8,
+}
+
 /// Fills stages: one per-speed slice of the powertrain, reused from stage to stage.
 pub(crate) struct StageBuilder<'a> {
     model: &'a Speed4e,
@@ -574,6 +594,8 @@ pub(crate) struct StageBuilder<'a> {
     multiples: Vec<f64>,
     /// Where each multiple lies on EM1's map axes (the same at every speed).
     places: Vec<Em1Place>,
+    /// The sun's side of each multiple but its load cycles (the same at every speed).
+    sun_cycles: Vec<SunCycle>,
     layout: ControlLayout,
     em2_inertia_kg_m2: f64,
     ratios: [f64; 2],
@@ -609,7 +631,7 @@ impl<'a> StageBuilder<'a> {
         ];
         let slice = model.at_wheel_speed(0.0)?;
         let places = multiples.iter().map(|&t| slice.em1_place(t)).collect();
-        Ok(Self {
+        let mut builder = Self {
             model,
             parts: [sun, pinion],
             slice,
@@ -623,13 +645,20 @@ impl<'a> StageBuilder<'a> {
             drive: false,
             multiples,
             places,
+            sun_cycles: Vec::new(),
             layout,
             em2_inertia_kg_m2: model.em2().rotor_inertia_kg_m2(),
             ratios,
             scratch: Vec::with_capacity(layout.grid_len()),
             suns: Vec::with_capacity(layout.grid_len()),
             operating_points: 0,
-        })
+        };
+        builder.sun_cycles = builder
+            .multiples
+            .iter()
+            .map(|&t| builder.sun_cycle(t))
+            .collect();
+        Ok(builder)
     }
 
     pub(crate) fn layout(&self) -> ControlLayout {
@@ -829,6 +858,7 @@ impl<'a> StageBuilder<'a> {
             .chain(self.places[inside].iter().map(|p| (p.torque_nm(), Some(p))))
             .chain((t_max > t_min).then_some((t_max, None)));
         let any_gear = gears.iter().any(|&(_, open)| open);
+        let run = Run { first };
         for (j, (t, place)) in torques
             .enumerate()
             .take(if any_gear { usize::MAX } else { 0 })
@@ -854,7 +884,7 @@ impl<'a> StageBuilder<'a> {
             return Err(self.non_finite(out, b));
         }
         if feasible > 0 {
-            return self.assess(out);
+            return self.assess_run(out, Some(run));
         }
         Ok(Some(self.shortfall(request, battery_min_w)?))
     }
@@ -871,37 +901,90 @@ impl<'a> StageBuilder<'a> {
     /// [`EmsError::NonFinite`] naming the part, quantity and input of the first NaN or
     /// infinity.
     pub(crate) fn assess(&mut self, out: &mut Stage) -> Result<Option<Shortfall>, EmsError> {
+        self.assess_run(out, None)
+    }
+
+    /// [`StageBuilder::assess`] of a stage filled by [`StageBuilder::fill_exact`] with the grid
+    /// `run`: the grid torques after the lower limit are the multiples from index `run.first`
+    /// on, whose sun's sides come from [`StageBuilder::sun_cycle`]'s values, found once in
+    /// `new`, times the stage's load cycles (the same bits as [`StageBuilder::sun_side`]; a
+    /// torque that is not that multiple's bits, or any torque when `run` is `None`, is
+    /// evaluated as before).
+    fn assess_run(
+        &mut self,
+        out: &mut Stage,
+        run: Option<Run>,
+    ) -> Result<Option<Shortfall>, EmsError> {
         let dt_s = out.dt_s;
         let scale = self.beta_scaling.factor(dt_s);
         let w1 = out.machine_speeds_rad_s[0];
         let n = self.layout.grid_len();
         let mut bad: Option<NonFinite> = None;
+        // The load cycles of this stage: the sun's, and the pinion's per EM2 speed (neutral's
+        // 0, then the gears').
+        let sun_cycles = self.sun.cycles(w1, dt_s);
+        let sun_root_cycles = self.sun_root.map(|r| r.cycles(w1, dt_s));
+        let w2s = [
+            0.0,
+            out.machine_speeds_rad_s[1],
+            out.machine_speeds_rad_s[2],
+        ];
+        let pinion_cycles = w2s.map(|w2| self.pinion.cycles(w2, dt_s));
+        let pinion_root_cycles = w2s.map(|w2| self.pinion_root.map(|r| r.cycles(w2, dt_s)));
         // The sun's side depends on EM1's torque alone: the first gear's, by grid index, serves
         // the second where the torque is the same bits.
         let mut suns = std::mem::take(&mut self.suns);
         suns.clear();
         suns.resize(n, None);
+        // The controls that may be feasible: all, or neutral and each gear's run.
         for (c, e) in out.entries.iter_mut().enumerate() {
             if !e.is_feasible() {
                 continue;
             }
             // EM2 stands in neutral (index 0 is EM1's speed).
-            let w2 = match self.layout.gear_index(c) {
-                0 => 0.0,
-                g => out.machine_speeds_rad_s[g],
-            };
+            let g = self.layout.gear_index(c).min(2);
             let t1 = e.em1_torque_nm;
-            let known = c.checked_sub(1).and_then(|k| suns.get_mut(k % n.max(1)));
-            let sun = match known {
-                Some(Some((bits, side))) if *bits == t1.to_bits() => *side,
-                Some(slot) => {
+            let j = c.checked_sub(1).map(|k| k % n.max(1));
+            // A multiple of the grid (index `run + j - 1`) with this torque's bits.
+            let cycle = match (run, j) {
+                (Some(Run { first, .. }), Some(j)) if j > 0 => self
+                    .sun_cycles
+                    .get(first + j - 1)
+                    .filter(|s| s.torque_bits == t1.to_bits()),
+                _ => None,
+            };
+            let sun = match (cycle, j.and_then(|j| suns.get_mut(j))) {
+                (Some(cycle), _) => Side {
+                    torque_nm: t1,
+                    speed_rad_s: w1,
+                    pitting: sun_cycles * cycle.pitting,
+                    bending: sun_root_cycles.map_or(0.0, |n| n * cycle.bending),
+                    over: cycle.over,
+                },
+                (None, Some(Some((bits, side)))) if *bits == t1.to_bits() => *side,
+                (None, Some(slot)) => {
                     let side = self.sun_side(t1, w1, dt_s);
                     *slot = Some((t1.to_bits(), side));
                     side
                 }
-                None => self.sun_side(t1, w1, dt_s),
+                (None, None) => self.sun_side(t1, w1, dt_s),
             };
-            let pinion = self.pinion_side(e.em2_torque_nm, w2, dt_s);
+            let t2 = e.em2_torque_nm;
+            let pinion = Side {
+                torque_nm: t2,
+                speed_rad_s: w2s[g],
+                pitting: pinion_cycles[g] * self.pinion.cycle_damage(t2),
+                bending: match (self.pinion_root, pinion_root_cycles[g]) {
+                    (Some(r), Some(n)) => n * r.cycle_damage(t2),
+                    _ => 0.0,
+                },
+                over: self.over_bits(
+                    self.pinion,
+                    self.pinion_root,
+                    t2,
+                    [Stage::PINION_FLANK, Stage::PINION_ROOT],
+                ),
+            };
             if let Some(b) = self.assess_entry(e, sun, pinion, scale)
                 && bad.is_none()
             {
@@ -913,6 +996,22 @@ impl<'a> StageBuilder<'a> {
             return Err(self.non_finite(out, b));
         }
         Ok(self.finish(out))
+    }
+
+    /// What of the sun's side of a grid torque `t1` does not depend on the speed: the damage of
+    /// one load cycle of the flank and the root, and the static-limit bits.
+    fn sun_cycle(&self, t1: f64) -> SunCycle {
+        SunCycle {
+            torque_bits: t1.to_bits(),
+            pitting: self.sun.cycle_damage(t1),
+            bending: self.sun_root.map_or(0.0, |r| r.cycle_damage(t1)),
+            over: self.over_bits(
+                self.sun,
+                self.sun_root,
+                t1,
+                [Stage::SUN_FLANK, Stage::SUN_ROOT],
+            ),
+        }
     }
 
     /// The fatigue of a sun torque `t1` at EM1 speed `w1` over `dt_s`: pitting and bending
@@ -953,25 +1052,36 @@ impl<'a> StageBuilder<'a> {
         dt_s: f64,
         bits: [u8; 2],
     ) -> Side {
-        let over = if self.limits == StaticLimits::Ignore {
-            0
-        } else {
-            let mut over = 0;
-            if flank.is_overload(t) {
-                over |= bits[0];
-            }
-            if root.is_some_and(|r| r.is_overload(t)) {
-                over |= bits[1];
-            }
-            over
-        };
         Side {
             torque_nm: t,
             speed_rad_s: w,
             pitting: flank.increment(t, w, dt_s),
             bending: root.map_or(0.0, |s| s.increment(t, w, dt_s)),
-            over,
+            over: self.over_bits(flank, root, t, bits),
         }
+    }
+
+    /// The static-limit bits (`bits`: the flank's, the root's) of a part at torque `t`; none
+    /// under [`StaticLimits::Ignore`].
+    #[inline(always)]
+    fn over_bits(
+        &self,
+        flank: &StepDamage,
+        root: Option<&StepDamage>,
+        t: f64,
+        bits: [u8; 2],
+    ) -> u8 {
+        if self.limits == StaticLimits::Ignore {
+            return 0;
+        }
+        let mut over = 0;
+        if flank.is_overload(t) {
+            over |= bits[0];
+        }
+        if root.is_some_and(|r| r.is_overload(t)) {
+            over |= bits[1];
+        }
+        over
     }
 
     /// Writes a feasible entry's fatigue from its two sides; the first non-finite value, if

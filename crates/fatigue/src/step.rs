@@ -230,9 +230,16 @@ impl StepDamage {
     /// `torque_nm` at input speed `speed_rad_s` over `dt_s` seconds.
     #[inline(always)]
     pub fn increment(&self, torque_nm: f64, speed_rad_s: f64, dt_s: f64) -> f64 {
+        self.cycles(speed_rad_s, dt_s) * self.cycle_damage(torque_nm)
+    }
+
+    /// The damage of one load cycle at input torque `torque_nm` (`1 / N` of its stress, by
+    /// the table): [`StepDamage::increment`] is [`StepDamage::cycles`] times this, the same
+    /// bits, so a caller evaluating a fixed torque at many speeds computes it once.
+    #[inline(always)]
+    pub fn cycle_damage(&self, torque_nm: f64) -> f64 {
         let t = torque_nm.abs();
-        let base = self.cycles_per_rad * speed_rad_s.abs() * dt_s;
-        let per_cycle = if t >= self.knee_torque_nm {
+        if t >= self.knee_torque_nm {
             self.upper.eval(t)
         } else {
             match &self.below {
@@ -240,8 +247,7 @@ impl StepDamage {
                 Below::Zero => 0.0,
                 Below::Law(table) => table.eval(t),
             }
-        };
-        base * per_cycle
+        }
     }
 
     /// The increment on its flank: drive for positive torque, coast for negative.
