@@ -127,6 +127,16 @@ fn lerp_finite(y0: f64, y1: f64, t: f64) -> f64 {
     if r > hi { hi } else { r }
 }
 
+/// Makes `v` `n` values long, keeping its values when it is (a row refilled at each speed
+/// keeps its length, so this writes nothing then).
+#[inline]
+fn set_len(v: &mut Vec<f64>, n: usize) {
+    if v.len() != n {
+        v.clear();
+        v.resize(n, 0.0);
+    }
+}
+
 /// Applies the out-of-grid policy to one coordinate.
 #[inline]
 fn resolve(axis: &[f64], name: &'static str, v: f64, policy: OutOfGrid) -> Result<f64, Error> {
@@ -493,6 +503,78 @@ impl Map2d {
         }
     }
 
+    /// [`Map2d::fill_row_in_segment`] of this map into `out` and of `other`, a map with the same
+    /// axes, into `other_out`, in one pass: the same values.
+    pub(crate) fn fill_rows_in_segment(
+        &self,
+        other: &Self,
+        i: usize,
+        t: f64,
+        out: &mut Vec<f64>,
+        other_out: &mut Vec<f64>,
+    ) {
+        let ny = self.y.len();
+        if self.negative_zero || other.negative_zero || other.z.len() != self.z.len() {
+            self.fill_row_in_segment(i, t, out);
+            other.fill_row_in_segment(i, t, other_out);
+            return;
+        }
+        let (a0, a1) = (
+            &self.z[i * ny..(i + 1) * ny],
+            &self.z[(i + 1) * ny..(i + 2) * ny],
+        );
+        let (b0, b1) = (
+            &other.z[i * ny..(i + 1) * ny],
+            &other.z[(i + 1) * ny..(i + 2) * ny],
+        );
+        set_len(out, ny);
+        set_len(other_out, ny);
+        for ((o, p), ((&a0, &a1), (&b0, &b1))) in out
+            .iter_mut()
+            .zip(other_out.iter_mut())
+            .zip(a0.iter().zip(a1).zip(b0.iter().zip(b1)))
+        {
+            *o = lerp_finite(a0, a1, t);
+            *p = lerp_finite(b0, b1, t);
+        }
+    }
+
+    /// [`Map2d::fill_row_in_segment`] into `out` (zeros if `zero`) and `y_j - out_j` into
+    /// `net`, in one pass: the same values as the row, zeroed, then the differences.
+    pub(crate) fn fill_row_and_net_in_segment(
+        &self,
+        i: usize,
+        t: f64,
+        zero: bool,
+        out: &mut Vec<f64>,
+        net: &mut Vec<f64>,
+    ) {
+        let ny = self.y.len();
+        let (lo, hi) = (
+            &self.z[i * ny..(i + 1) * ny],
+            &self.z[(i + 1) * ny..(i + 2) * ny],
+        );
+        set_len(out, ny);
+        set_len(net, ny);
+        let pairs = out.iter_mut().zip(net.iter_mut()).zip(&self.y);
+        if zero {
+            for ((o, d), &y) in pairs {
+                *o = 0.0;
+                *d = y - 0.0;
+            }
+        } else if self.negative_zero {
+            for (((o, d), &y), (&a, &b)) in pairs.zip(lo.iter().zip(hi)) {
+                *o = lerp(a, b, t);
+                *d = y - *o;
+            }
+        } else {
+            for (((o, d), &y), (&a, &b)) in pairs.zip(lo.iter().zip(hi)) {
+                *o = lerp_finite(a, b, t);
+                *d = y - *o;
+            }
+        }
+    }
+
     /// The smallest value.
     #[must_use]
     pub fn min_z(&self) -> f64 {
@@ -598,6 +680,45 @@ mod tests {
             for (a, b) in [(y0, y1), (y0, y0), (y1, y1), (y0, -y0)] {
                 let (a, b) = (a + 0.0, b + 0.0); // -0.0 + 0.0 is +0.0
                 proptest::prop_assert_eq!(lerp_finite(a, b, t).to_bits(), lerp(a, b, t).to_bits());
+            }
+        }
+    }
+
+    #[test]
+    fn fused_rows_are_the_rows_bit_for_bit() {
+        // Values that round differently in each lerp, and a map with a negative zero.
+        let z: Vec<f64> = (0..12).map(|k| 0.1 * f64::from(k * k) - 1.3).collect();
+        let plain = Map2d::new(vec![0.0, 0.7, 2.0], vec![0.0, 1.0, 2.5, 4.0], z.clone(), OutOfGrid::Clamp)
+            .unwrap();
+        let mut zn = z.clone();
+        zn[5] = -0.0;
+        let signed = Map2d::new(vec![0.0, 0.7, 2.0], vec![0.0, 1.0, 2.5, 4.0], zn, OutOfGrid::Clamp)
+            .unwrap();
+        let other = Map2d::new(
+            vec![0.0, 0.7, 2.0],
+            vec![0.0, 1.0, 2.5, 4.0],
+            z.iter().map(|v| 3.0 * v + 0.01).collect(),
+            OutOfGrid::Clamp,
+        )
+        .unwrap();
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for m in [&plain, &signed] {
+            for (i, t) in [(0, 0.0), (0, 0.3), (1, 0.77), (1, 1.0)] {
+                let (mut a, mut b, mut fa, mut fb) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+                m.fill_row_in_segment(i, t, &mut a);
+                other.fill_row_in_segment(i, t, &mut b);
+                m.fill_rows_in_segment(&other, i, t, &mut fa, &mut fb);
+                assert_eq!((bits(&fa), bits(&fb)), (bits(&a), bits(&b)), "{i} {t}");
+                for zero in [false, true] {
+                    let mut row = a.clone();
+                    if zero {
+                        row.iter_mut().for_each(|l| *l = 0.0);
+                    }
+                    let net: Vec<f64> = m.y().iter().zip(&row).map(|(y, l)| y - l).collect();
+                    let (mut fr, mut fnet) = (vec![7.0; 2], Vec::new());
+                    m.fill_row_and_net_in_segment(i, t, zero, &mut fr, &mut fnet);
+                    assert_eq!((bits(&fr), bits(&fnet)), (bits(&row), bits(&net)), "{i} {t} {zero}");
+                }
             }
         }
     }

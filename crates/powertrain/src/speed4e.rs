@@ -590,15 +590,35 @@ impl<'a> PathAtSpeed<'a> {
             self.max_torque_nm = max.eval_clamped(speed_rad_s);
         }
         let map = gear.loss_torque_nm();
+        // At rest there is no loss torque, as in `Gear::loss_torque_at`.
+        let at_rest = speed_rad_s == 0.0;
         if self.rows_share_speed_axis {
             let (i, t) = self.speed_axis.locate(speed_rad_s);
-            machine
-                .machine_loss_w()
-                .fill_row_in_segment(i, t, &mut self.machine_loss_w);
-            machine
-                .inverter_loss_w()
-                .fill_row_in_segment(i, t, &mut self.inverter_loss_w);
-            map.fill_row_in_segment(i, t, &mut self.gear_loss_nm);
+            if self.shared_axis {
+                // The same axes: both machine rows in one pass.
+                machine.machine_loss_w().fill_rows_in_segment(
+                    machine.inverter_loss_w(),
+                    i,
+                    t,
+                    &mut self.machine_loss_w,
+                    &mut self.inverter_loss_w,
+                );
+            } else {
+                machine
+                    .machine_loss_w()
+                    .fill_row_in_segment(i, t, &mut self.machine_loss_w);
+                machine
+                    .inverter_loss_w()
+                    .fill_row_in_segment(i, t, &mut self.inverter_loss_w);
+            }
+            // The loss row and the net row `y_j - T_loss,j` in one pass.
+            map.fill_row_and_net_in_segment(
+                i,
+                t,
+                at_rest,
+                &mut self.gear_loss_nm,
+                &mut self.gear_net_nm,
+            );
         } else {
             machine
                 .machine_loss_w()
@@ -607,14 +627,13 @@ impl<'a> PathAtSpeed<'a> {
                 .inverter_loss_w()
                 .fill_row_at_x_clamped(speed_rad_s, &mut self.inverter_loss_w);
             map.fill_row_at_x_clamped(speed_rad_s, &mut self.gear_loss_nm);
+            if at_rest {
+                self.gear_loss_nm.iter_mut().for_each(|l| *l = 0.0);
+            }
+            self.gear_net_nm.clear();
+            self.gear_net_nm
+                .extend(map.y().iter().zip(&self.gear_loss_nm).map(|(t, l)| t - l));
         }
-        if speed_rad_s == 0.0 {
-            // At rest there is no loss torque, as in `Gear::loss_torque_at`.
-            self.gear_loss_nm.iter_mut().for_each(|l| *l = 0.0);
-        }
-        self.gear_net_nm.clear();
-        self.gear_net_nm
-            .extend(map.y().iter().zip(&self.gear_loss_nm).map(|(t, l)| t - l));
         let g = &self.gear_net_nm;
         // A strictly increasing row of at least two nodes (validated): a positive span.
         self.gear_net_density = match (g.first(), g.last()) {
