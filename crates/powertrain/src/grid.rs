@@ -688,12 +688,22 @@ mod tests {
     fn fused_rows_are_the_rows_bit_for_bit() {
         // Values that round differently in each lerp, and a map with a negative zero.
         let z: Vec<f64> = (0..12).map(|k| 0.1 * f64::from(k * k) - 1.3).collect();
-        let plain = Map2d::new(vec![0.0, 0.7, 2.0], vec![0.0, 1.0, 2.5, 4.0], z.clone(), OutOfGrid::Clamp)
-            .unwrap();
+        let plain = Map2d::new(
+            vec![0.0, 0.7, 2.0],
+            vec![0.0, 1.0, 2.5, 4.0],
+            z.clone(),
+            OutOfGrid::Clamp,
+        )
+        .unwrap();
         let mut zn = z.clone();
         zn[5] = -0.0;
-        let signed = Map2d::new(vec![0.0, 0.7, 2.0], vec![0.0, 1.0, 2.5, 4.0], zn, OutOfGrid::Clamp)
-            .unwrap();
+        let signed = Map2d::new(
+            vec![0.0, 0.7, 2.0],
+            vec![0.0, 1.0, 2.5, 4.0],
+            zn,
+            OutOfGrid::Clamp,
+        )
+        .unwrap();
         let other = Map2d::new(
             vec![0.0, 0.7, 2.0],
             vec![0.0, 1.0, 2.5, 4.0],
@@ -704,7 +714,8 @@ mod tests {
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         for m in [&plain, &signed] {
             for (i, t) in [(0, 0.0), (0, 0.3), (1, 0.77), (1, 1.0)] {
-                let (mut a, mut b, mut fa, mut fb) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+                let (mut a, mut b, mut fa, mut fb) =
+                    (Vec::new(), Vec::new(), Vec::new(), Vec::new());
                 m.fill_row_in_segment(i, t, &mut a);
                 other.fill_row_in_segment(i, t, &mut b);
                 m.fill_rows_in_segment(&other, i, t, &mut fa, &mut fb);
@@ -717,7 +728,11 @@ mod tests {
                     let net: Vec<f64> = m.y().iter().zip(&row).map(|(y, l)| y - l).collect();
                     let (mut fr, mut fnet) = (vec![7.0; 2], Vec::new());
                     m.fill_row_and_net_in_segment(i, t, zero, &mut fr, &mut fnet);
-                    assert_eq!((bits(&fr), bits(&fnet)), (bits(&row), bits(&net)), "{i} {t} {zero}");
+                    assert_eq!(
+                        (bits(&fr), bits(&fnet)),
+                        (bits(&row), bits(&net)),
+                        "{i} {t} {zero}"
+                    );
                 }
             }
         }
