@@ -10,8 +10,8 @@ use lifedrive_dp::{
 use crate::error::setting;
 use crate::history::History;
 use crate::{
-    Fallback, FallbackReason, MpcError, MpcSettings, PlanFollowing, Predictor, RunStatus,
-    StepStatus, TerminalSchedule,
+    Fallback, FallbackReason, InfeasibleScenario, MpcError, MpcSettings, PlanFollowing, Predictor,
+    RunStatus, StepStatus, TerminalSchedule,
 };
 
 /// A receding-horizon controller around the DP engine (the paper's section 3.3, Fig. 3), built
@@ -46,6 +46,8 @@ pub struct Mpc<M: Model> {
     /// The expected cost-to-go of stage 1 over a predictor's scenarios, and one scenario's.
     expected: ValueTable,
     scenario: ValueTable,
+    /// The weight of the finite scenarios at each state ([`InfeasibleScenario::Skip`]).
+    finite_weight: Vec<f64>,
     history: History<M::Input>,
     plan: Trajectory,
     u: Vec<f64>,
@@ -230,6 +232,7 @@ where
             predicted: Vec::new(),
             expected: ValueTable::default(),
             scenario: ValueTable::default(),
+            finite_weight: Vec::new(),
             history: History::new(),
             plan: Trajectory::new(),
             u: vec![0.0; nu],
@@ -513,6 +516,7 @@ where
         let mut evaluations = 0;
         let mut total = 0.0;
         let count = predictor.scenario_weights().len();
+        let skip = predictor.infeasible_scenario() == InfeasibleScenario::Skip;
         for s in 0..count {
             let w = predictor
                 .scenario_weights()
@@ -539,7 +543,34 @@ where
                 &mut self.scenario
             };
             solution.value_table_into(1, table).map_err(solve_error)?;
-            if s == 0 {
+            if skip {
+                let n = self.expected.values().len();
+                self.finite_weight.resize(n, 0.0);
+                if s == 0 {
+                    self.finite_weight.fill(0.0);
+                }
+                let values = if s == 0 {
+                    None
+                } else {
+                    Some(self.scenario.values())
+                };
+                for (i, (e, ws)) in self
+                    .expected
+                    .values_mut()
+                    .iter_mut()
+                    .zip(self.finite_weight.iter_mut())
+                    .enumerate()
+                {
+                    let v = values.map_or(*e, |vs| vs.get(i).copied().unwrap_or(f64::INFINITY));
+                    if s == 0 {
+                        *e = 0.0;
+                    }
+                    if v.is_finite() {
+                        *e += w * v;
+                        *ws += w;
+                    }
+                }
+            } else if s == 0 {
                 self.expected.values_mut().iter_mut().for_each(|v| *v *= w);
             } else {
                 for (e, v) in self
@@ -558,6 +589,16 @@ where
                 total,
                 format!("weights that sum to 1 (step {j})"),
             ));
+        }
+        if skip {
+            for (e, ws) in self
+                .expected
+                .values_mut()
+                .iter_mut()
+                .zip(&self.finite_weight)
+            {
+                *e = if *ws > 0.0 { *e / ws } else { f64::INFINITY };
+            }
         }
         // Stage 0 is the measured input in every scenario.
         let mut solution = self

@@ -24,6 +24,7 @@ mod plant;
 mod predictor;
 mod result;
 mod run;
+mod scenarios;
 mod settings;
 mod terminal;
 
@@ -42,10 +43,11 @@ pub use forecast::{
 pub use markov::{Classes, MarkovChain, MarkovPath};
 pub use plant::{ModelPlant, Plant};
 pub use predictor::{
-    Channel, Component, DecayTable, DecayingRequest, Field, HoldLast, PerfectPreview, Predictor,
-    Scalar, ThresholdBasis,
+    Channel, Component, DecayTable, DecayingRequest, Field, HoldLast, InfeasibleScenario,
+    PerfectPreview, Predictor, Scalar, ThresholdBasis,
 };
 pub use result::{ClosedLoop, FallbackReason, RunStatus, StepStatus, TimingStats};
 pub use run::{MpcObserver, Run, StepProgress};
+pub use scenarios::{WeightedPath, cluster_paths};
 pub use settings::{Fallback, MpcSettings, PlanFollowing};
 pub use terminal::{Fixed, PerEndStep, TerminalSchedule};

@@ -98,6 +98,27 @@ pub trait Predictor<I> {
         let _ = scenario;
         self.predict(step, known, out);
     }
+
+    /// What the expected cost-to-go of the scenarios takes from a scenario whose cost-to-go
+    /// is infinite at a state (its inputs cannot be followed from there). The default,
+    /// [`InfeasibleScenario::Infinite`], keeps it: the state is infeasible in expectation.
+    fn infeasible_scenario(&self) -> InfeasibleScenario {
+        InfeasibleScenario::Infinite
+    }
+}
+
+/// What the expected cost-to-go over a predictor's scenarios
+/// ([`Predictor::infeasible_scenario`]) takes from a scenario whose cost-to-go at a state of
+/// stage 1 is infinite.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum InfeasibleScenario {
+    /// The default: the weighted mean is infinite at that state, as any one scenario says.
+    #[default]
+    Infinite,
+    /// The scenario is left out at that state and the others' weights are renormalised
+    /// (infinite only where every scenario is): a scenario the model cannot follow is taken
+    /// for one that does not happen.
+    Skip,
 }
 
 impl<I, F: FnMut(usize, &[I], &mut [I])> Predictor<I> for F {

@@ -4,7 +4,7 @@ mod common;
 
 use common::{Tracker, serial, tracker_problem};
 use lifedrive_mpc::dp::{Axis, Model, Problem, Storage};
-use lifedrive_mpc::{HoldLast, Mpc, MpcError, MpcSettings, Predictor};
+use lifedrive_mpc::{HoldLast, InfeasibleScenario, Mpc, MpcError, MpcSettings, Predictor};
 
 /// A position `x` in {0, 1}; the control is the next position. Moving costs 0.5; being at 1
 /// during a step costs that step's input `w` (a price, negative for a gain).
@@ -144,4 +144,65 @@ fn bad_weights_are_errors_naming_the_step() {
             "{e:?}"
         );
     }
+}
+
+/// [`Switch`] whose step cannot be taken at a price that is not finite.
+struct GatedSwitch;
+
+impl Model for GatedSwitch {
+    type Input = f64;
+    type StageData = ();
+    fn step(&self, k: usize, x: &[f64], u: &[f64], w: &f64, d: &(), xn: &mut [f64]) -> Option<f64> {
+        if !w.is_finite() {
+            return None;
+        }
+        Switch.step(k, x, u, w, d, xn)
+    }
+}
+
+/// [`Prices`] with the convention for a scenario that cannot be followed.
+struct GatedPrices(Prices, InfeasibleScenario);
+
+impl Predictor<f64> for GatedPrices {
+    fn predict(&mut self, step: usize, known: &[f64], out: &mut [f64]) {
+        self.0.predict(step, known, out);
+    }
+    fn scenario_weights(&self) -> &[f64] {
+        &self.0.weights
+    }
+    fn predict_scenario(&mut self, step: usize, known: &[f64], s: usize, out: &mut [f64]) {
+        self.0.predict_scenario(step, known, s, out);
+    }
+    fn infeasible_scenario(&self) -> InfeasibleScenario {
+        self.1
+    }
+}
+
+/// Next step's price is -3 (0.54), +3 (0.06) or one the model cannot take (0.4). Skipped, the
+/// others weigh 0.9 and 0.1: being at 1 next step gains 0.9 x -0.5 + 0.1 x 0.5 = -0.4, more
+/// than moving costs now (0.3), so the controller moves, as it does with the two scenarios
+/// alone. Kept, every state is infeasible in expectation and the controller falls back (to the
+/// cheapest step now: staying).
+#[test]
+fn a_scenario_that_cannot_be_followed_is_skipped_or_makes_the_horizon_infeasible() {
+    let prices = || Prices {
+        prices: vec![-3.0, 3.0, f64::INFINITY],
+        weights: vec![0.54, 0.06, 0.4],
+    };
+    let decide = |predictor: &mut dyn Predictor<f64>| {
+        let mut mpc = Mpc::new(switch_problem(), MpcSettings::new(2, 1)).unwrap();
+        let d = mpc.step(&GatedSwitch, &[0.0], &-0.2, predictor).unwrap();
+        (d.controls().map(<[f64]>::to_vec), d.fallback().is_some())
+    };
+    let skipped = decide(&mut GatedPrices(prices(), InfeasibleScenario::Skip));
+    assert_eq!(skipped, (Some(vec![1.0]), false), "moves");
+    let two = decide(&mut Prices {
+        prices: vec![-3.0, 3.0],
+        weights: vec![0.9, 0.1],
+    });
+    assert_eq!(skipped, two);
+    let kept = decide(&mut GatedPrices(prices(), InfeasibleScenario::Infinite));
+    assert_eq!(kept, (Some(vec![0.0]), true), "falls back and stays");
+    // The default is to keep it.
+    assert_eq!(decide(&mut prices()), kept);
 }
