@@ -49,7 +49,8 @@ pub use memory::{
 };
 pub use mix::{Gap, MixPart, TripMix};
 pub use predicted::{
-    StageForecastError, sample_forecast_spread, sample_increment_spread, stage_forecast_error,
+    StageForecastError, sample_forecast_residuals, sample_forecast_spread, sample_increment_spread,
+    stage_forecast_error,
 };
 pub use result::{
     EmsResult, FlankDamages, ModeResult, PartResult, SolveTimes, StepRecord, StrategyKind,
@@ -60,10 +61,10 @@ pub use sensitivity::{
     closest_to_paper, convention_sets, sensitivity, sensitivity_set, sensitivity_threads,
 };
 pub use settings::{
-    AccumulatedSettings, BetaScaling, Conventions, DamageMeasure, EmsSettings, FlankAccounting,
-    MpcOptions, OnUnfollowable, PAPER_BETA_COUNT, Prediction, ScenarioGap, ShiftCost, SpeedPaths,
-    SpeedPrediction, StageScenarios, StaticLimits, Weights, miner_name, paper_beta, paper_betas,
-    static_name,
+    AccumulatedSettings, BetaScaling, Conventions, DamageMeasure, EmpiricalPaths, EmsSettings,
+    FlankAccounting, MpcOptions, OnUnfollowable, PAPER_BETA_COUNT, Prediction, ScenarioGap,
+    ShiftCost, SpeedPaths, SpeedPrediction, StageScenarios, StaticLimits, Weights, miner_name,
+    paper_beta, paper_betas, static_name,
 };
 pub use strategy::Strategy;
 pub use streaming::StepSink;
@@ -81,3 +82,7 @@ pub use lifedrive_mpc::DecayTable;
 
 /// The speed forecasters of [`Prediction::Speed`] and their range, from `lifedrive-mpc`.
 pub use lifedrive_mpc::{ArxSignal, Bounds, DirectArx, PredictorSpec};
+
+/// The clustering of forecast-error paths into the scenarios of
+/// [`Prediction::SampleSpeedEmpiricalPaths`], from `lifedrive-mpc`.
+pub use lifedrive_mpc::{InfeasibleScenario, WeightedPath, cluster_paths};

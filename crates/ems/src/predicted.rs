@@ -1,7 +1,7 @@
 //! The predicted stages of a receding horizon: the predictor that builds the stage tables of the
 //! predicted requests (the controller's), and its forecast error on a recorded cycle.
 
-use lifedrive_mpc::{DecayTable, Forecaster, Predictor};
+use lifedrive_mpc::{DecayTable, Forecaster, InfeasibleScenario, Predictor};
 use lifedrive_powertrain::{Vehicle, WheelRequest};
 
 use crate::EmsError;
@@ -30,18 +30,26 @@ pub(crate) struct StagePredictor<'a> {
     held: HeldSpeed,
     /// The expected-cost stages of [`Prediction::SampleSpeedScenarios`].
     scenarios: Option<Scenarios>,
-    /// The speed paths of [`Prediction::SampleSpeedPaths`].
+    /// The speed paths of [`Prediction::SampleSpeedPaths`] and
+    /// [`Prediction::SampleSpeedEmpiricalPaths`].
     paths: Option<Paths>,
-    /// The point `z` of the path being predicted (0: the forecast).
-    path_z: f64,
+    /// The scenario being predicted (none: the forecast).
+    path: Option<usize>,
 }
 
-/// The scenarios of [`Prediction::SampleSpeedPaths`].
+/// The scenarios of [`Prediction::SampleSpeedPaths`] and
+/// [`Prediction::SampleSpeedEmpiricalPaths`].
 struct Paths {
-    offset_m_s: Vec<f64>,
-    /// Gauss-Hermite points, and their weights alone (the controller reads them).
-    nodes: &'static [(f64, f64)],
+    /// Per scenario, the offset of the samples 1, 2, ... steps ahead (the last holds beyond);
+    /// empty for none (the Gauss-Hermite point `z = 0`).
+    offsets: Vec<Vec<f64>>,
+    /// Whether the forecast is clipped at 0 before the offset is added (the empirical paths
+    /// are errors of the clipped forecast).
+    clip: bool,
+    /// The scenarios' weights (the controller reads them).
     weights: Vec<f64>,
+    /// What the controller does with a scenario that cannot be followed.
+    infeasible: InfeasibleScenario,
 }
 
 /// The scenarios of [`Prediction::SampleSpeedScenarios`] and their working memory.
@@ -117,12 +125,7 @@ impl<'a> StagePredictor<'a> {
                 scenarios: plan,
             } => {
                 plan.validate()?;
-                let f = spec.build()?;
-                let mode = if f.is_oracle() {
-                    Mode::PerfectPreview
-                } else {
-                    Mode::SampleSpeed
-                };
+                let (mode, f) = sample_forecaster(spec)?;
                 forecaster = Some(f);
                 scenarios = Some(Scenarios {
                     spread_m_s: plan.spread_m_s.clone(),
@@ -135,19 +138,40 @@ impl<'a> StagePredictor<'a> {
             }
             Prediction::SampleSpeedPaths { spec, paths: plan } => {
                 plan.validate()?;
-                let f = spec.build()?;
-                let mode = if f.is_oracle() {
-                    Mode::PerfectPreview
-                } else {
-                    Mode::SampleSpeed
-                };
+                let (mode, f) = sample_forecaster(spec)?;
                 forecaster = Some(f);
                 let nodes = StageScenarios::nodes(plan.points)?;
                 // The truth has no scenarios.
                 paths = (mode == Mode::SampleSpeed).then(|| Paths {
-                    offset_m_s: plan.offset_m_s.clone(),
-                    nodes,
+                    offsets: nodes
+                        .iter()
+                        .map(|&(z, _)| {
+                            if z == 0.0 {
+                                Vec::new()
+                            } else {
+                                plan.offset_m_s.iter().map(|s| z * s).collect()
+                            }
+                        })
+                        .collect(),
+                    clip: false,
                     weights: nodes.iter().map(|n| n.1).collect(),
+                    infeasible: InfeasibleScenario::Infinite,
+                });
+                (mode, DecayTable::paper(), SpeedPrediction::Hold)
+            }
+            Prediction::SampleSpeedEmpiricalPaths { spec, paths: plan } => {
+                plan.validate()?;
+                let (mode, f) = sample_forecaster(spec)?;
+                forecaster = Some(f);
+                paths = (mode == Mode::SampleSpeed).then(|| Paths {
+                    offsets: plan
+                        .scenarios
+                        .iter()
+                        .map(|s| s.path.iter().map(|x| plan.scale * x).collect())
+                        .collect(),
+                    clip: true,
+                    weights: plan.scenarios.iter().map(|s| s.weight).collect(),
+                    infeasible: plan.infeasible,
                 });
                 (mode, DecayTable::paper(), SpeedPrediction::Hold)
             }
@@ -164,7 +188,7 @@ impl<'a> StagePredictor<'a> {
             held: HeldSpeed::default(),
             scenarios,
             paths,
-            path_z: 0.0,
+            path: None,
         })
     }
 
@@ -234,6 +258,19 @@ impl<'a> StagePredictor<'a> {
     }
 }
 
+/// The forecaster of a sampled-speed prediction and its mode (an oracle sees the true stages).
+fn sample_forecaster(
+    spec: &lifedrive_mpc::PredictorSpec,
+) -> Result<(Mode, Box<dyn Forecaster + Send>), EmsError> {
+    let f = spec.build()?;
+    let mode = if f.is_oracle() {
+        Mode::PerfectPreview
+    } else {
+        Mode::SampleSpeed
+    };
+    Ok((mode, f))
+}
+
 /// Fills a predicted stage for `request` at `(speed, grade)`, reusing the previous stage's
 /// table for an equal request (and, given `held`, what the stages at one speed share). A
 /// request that cannot be made (a non-finite forecast) or a stage that is not feasible keeps all
@@ -296,7 +333,7 @@ impl StagePredictor<'_> {
             values,
             scenarios,
             paths,
-            path_z,
+            path,
             ..
         } = self;
         let (Some(current), Some(forecaster)) = (known.last(), forecaster.as_mut()) else {
@@ -317,12 +354,21 @@ impl StagePredictor<'_> {
         values.clear();
         values.resize(rest.len() + if samples { 1 } else { 2 }, 0.0);
         forecaster.forecast(recent, values);
-        // A scenario of `Prediction::SampleSpeedPaths`: the forecast moved along its direction.
-        if let Some(paths) = paths.as_ref().filter(|_| samples && *path_z != 0.0) {
-            let last = paths.offset_m_s.last().copied().unwrap_or(0.0);
+        // A scenario of the speed paths: the forecast moved by its offsets.
+        if let Some((paths, offsets)) = paths
+            .as_ref()
+            .filter(|_| samples)
+            .and_then(|p| Some((p, p.offsets.get((*path)?)?)))
+            .filter(|(_, o)| !o.is_empty())
+        {
+            let last = offsets.last().copied().unwrap_or(0.0);
             for (i, v) in values.iter_mut().enumerate().skip(1) {
-                let offset = paths.offset_m_s.get(i - 1).copied().unwrap_or(last);
-                *v += *path_z * offset;
+                let offset = offsets.get(i - 1).copied().unwrap_or(last);
+                if paths.clip {
+                    *v = v.max(0.0) + offset;
+                } else {
+                    *v += offset;
+                }
             }
         }
         let dt = current.dt_s;
@@ -508,6 +554,58 @@ pub fn sample_forecast_spread(
     error_spread(spec, series, stages, false)
 }
 
+/// The forecast-error paths of `spec` replayed on `series` (sampled speeds, e.g.
+/// [`crate::trip_sample_speeds`] of the training trips) as the controller calls it: one path per
+/// measured sample that has `stages` samples after it, entry `i` the recorded sample `i + 1`
+/// steps ahead less the forecast clipped at 0 (so `max(0, forecast) + path` is the record). For
+/// [`lifedrive_mpc::cluster_paths`] and the [`EmpiricalPaths::scenarios`](crate::EmpiricalPaths)
+/// of a [`Prediction::SampleSpeedEmpiricalPaths`]. The perfect preview's paths are zero.
+///
+/// # Errors
+/// As [`sample_increment_spread`].
+pub fn sample_forecast_residuals(
+    spec: &lifedrive_mpc::PredictorSpec,
+    series: &[Vec<f64>],
+    stages: usize,
+) -> Result<Vec<Vec<f64>>, EmsError> {
+    if stages == 0 {
+        return Err(crate::error::setting(
+            "stages",
+            0,
+            "at least one step ahead to record the error of",
+        ));
+    }
+    let mut forecaster = spec.build()?;
+    let history = forecaster.history().max(1);
+    let mut out = vec![0.0; stages + 1];
+    let mut paths = Vec::new();
+    for samples in series {
+        for now in 0..samples.len().saturating_sub(stages) {
+            let recent = samples
+                .get((now + 1).saturating_sub(history)..=now)
+                .unwrap_or_default();
+            if forecaster.is_oracle() {
+                paths.push(vec![0.0; stages]);
+                continue;
+            }
+            forecaster.forecast(recent, &mut out);
+            paths.push(
+                (0..stages)
+                    .map(|i| samples[now + i + 1] - out[i + 1].max(0.0))
+                    .collect(),
+            );
+        }
+    }
+    if paths.is_empty() {
+        return Err(crate::error::setting(
+            "stages",
+            stages,
+            "series longer than the stages, to compare a forecast",
+        ));
+    }
+    Ok(paths)
+}
+
 /// The RMS forecast error of the samples (or, with `increments`, of their increments) per step
 /// ahead.
 fn error_spread(
@@ -523,40 +621,20 @@ fn error_spread(
             "at least one stage to estimate the spread of",
         ));
     }
-    let mut forecaster = spec.build()?;
-    let history = forecaster.history().max(1);
-    let mut out = vec![0.0; stages + 1];
-    let (mut sum, mut count) = (vec![0.0; stages], 0usize);
-    for samples in series {
-        // The measured sample `now`, its forecast compared with the samples after it.
-        for now in 0..samples.len().saturating_sub(stages) {
-            let recent = samples
-                .get((now + 1).saturating_sub(history)..=now)
-                .unwrap_or_default();
-            if forecaster.is_oracle() {
-                // The truth has no error.
-                count += 1;
-                continue;
-            }
-            forecaster.forecast(recent, &mut out);
-            let mut before = 0.0;
-            for (i, acc) in sum.iter_mut().enumerate() {
-                let error = out[i + 1].max(0.0) - samples[now + i + 1];
-                let e = if increments { error - before } else { error };
-                *acc += e * e;
-                before = error;
-            }
-            count += 1;
+    let paths = sample_forecast_residuals(spec, series, stages)?;
+    let mut sum = vec![0.0; stages];
+    for path in &paths {
+        // The error is the residual's negative (exactly), its square the same.
+        let mut before = 0.0;
+        for (acc, &r) in sum.iter_mut().zip(path) {
+            let error = -r;
+            let e = if increments { error - before } else { error };
+            *acc += e * e;
+            before = error;
         }
     }
-    if count == 0 {
-        return Err(crate::error::setting(
-            "stages",
-            stages,
-            "series longer than the stages, to compare a forecast",
-        ));
-    }
-    Ok(sum.iter().map(|s| (s / count as f64).sqrt()).collect())
+    let count = paths.len() as f64;
+    Ok(sum.iter().map(|s| (s / count).sqrt()).collect())
 }
 
 /// The sampled speeds a measured stage runs between, m/s: its mean speed less and plus half its
@@ -631,13 +709,15 @@ impl Predictor<Stage> for StagePredictor<'_> {
         scenario: usize,
         out: &mut [Stage],
     ) {
-        self.path_z = self
-            .paths
-            .as_ref()
-            .and_then(|p| p.nodes.get(scenario))
-            .map_or(0.0, |n| n.0);
+        self.path = Some(scenario);
         self.predict(step, known, out);
-        self.path_z = 0.0;
+        self.path = None;
+    }
+
+    fn infeasible_scenario(&self) -> InfeasibleScenario {
+        self.paths
+            .as_ref()
+            .map_or(InfeasibleScenario::Infinite, |p| p.infeasible)
     }
 }
 
@@ -847,6 +927,93 @@ mod tests {
                 "{e:?}"
             );
         }
+    }
+
+    /// An empirical scenario is the forecast plus its scaled path (the last value held), with
+    /// the scenarios' own weights; bad scenarios are errors naming the field.
+    #[test]
+    fn an_empirical_scenario_is_the_forecast_plus_its_path() {
+        use crate::settings::EmpiricalPaths;
+        use lifedrive_mpc::WeightedPath;
+        let (ems, tables) = ramp();
+        let stages = tables.stages();
+        let vehicle = ems.powertrain().vehicle();
+        let spec = hold_last_sample();
+        let scenario = |weight, path: &[f64]| WeightedPath {
+            weight,
+            path: path.to_vec(),
+        };
+        let paths = |scenarios, scale| Prediction::SampleSpeedEmpiricalPaths {
+            spec: spec.clone(),
+            paths: EmpiricalPaths {
+                scenarios,
+                scale,
+                ..EmpiricalPaths::default()
+            },
+        };
+        let good = vec![scenario(0.25, &[-0.4, -1.0]), scenario(0.75, &[0.1, 0.2])];
+        let mut p = StagePredictor::new(ems.builder().unwrap(), vehicle, &paths(good.clone(), 0.5))
+            .unwrap();
+        assert_eq!(p.scenario_weights(), &[0.25, 0.75]);
+        assert_eq!(p.infeasible_scenario(), InfeasibleScenario::Skip);
+        let v0 = end_samples(vehicle, &stages[5]).1;
+        for (s, path) in [[-0.4, -1.0], [0.1, 0.2]].iter().enumerate() {
+            let mut out = vec![Stage::default(); 4];
+            p.predict_scenario(5, &stages[5..=5], s, &mut out);
+            let sample = [
+                v0,
+                v0 + 0.5 * path[0],
+                v0 + 0.5 * path[1],
+                v0 + 0.5 * path[1],
+            ];
+            for i in 1..4 {
+                assert_eq!(
+                    out[i].speed_m_s,
+                    0.5 * (sample[i - 1] + sample[i]),
+                    "{s} {i}"
+                );
+            }
+        }
+        let mut bad_weight = good.clone();
+        bad_weight[1].weight = 0.7;
+        let mut nan = good.clone();
+        nan[0].path[1] = f64::NAN;
+        let mut negative = good.clone();
+        negative[0].weight = -0.25;
+        for (bad, field) in [
+            (paths(good[..1].to_vec(), 1.0), "paths.scenarios"),
+            (paths(bad_weight, 1.0), "paths.scenarios[..].weight"),
+            (paths(negative, 1.0), "paths.scenarios[0].weight"),
+            (paths(nan, 1.0), "paths.scenarios[0].path[1]"),
+            (paths(good.clone(), -1.0), "paths.scale"),
+        ] {
+            let e = StagePredictor::new(ems.builder().unwrap(), vehicle, &bad).err();
+            assert!(
+                matches!(&e, Some(EmsError::Setting { field: f, .. }) if f == field),
+                "{field}: {e:?}"
+            );
+        }
+    }
+
+    /// A residual path plus the forecast clipped at 0 is the record.
+    #[test]
+    fn forecast_residuals_add_up_to_the_record() {
+        let series = vec![vec![3.0, 2.0, 0.5, 0.0, 0.0, 1.0], vec![1.0, 2.0, 3.0]];
+        // A trend extrapolated: 2 v_t - v_{t-1}, which goes below 0 after a fall.
+        let spec = PredictorSpec::Arx(
+            Arx::new(ArxSignal::Level, vec![2.0, -1.0], 0.0, Bounds::default()).unwrap(),
+        );
+        let paths = crate::sample_forecast_residuals(&spec, &series, 2).unwrap();
+        assert_eq!(paths.len(), 4 + 1);
+        let mut f = spec.build().unwrap();
+        let mut out = vec![0.0; 3];
+        // Sample 2 of the first trip (0.5 after 2.0): forecasts -1.0, -2.5, clipped to 0.
+        f.forecast(&series[0][1..=2], &mut out);
+        assert_eq!(out[1], -1.0);
+        assert_eq!(paths[2], vec![0.0 - 0.0, 0.0 - 0.0]);
+        f.forecast(&series[0][0..=1], &mut out);
+        assert_eq!(paths[1], vec![0.5 - out[1].max(0.0), 0.0 - out[2].max(0.0)]);
+        assert!(crate::sample_forecast_residuals(&spec, &series, 0).is_err());
     }
 
     #[test]

@@ -601,6 +601,102 @@ pub enum Prediction {
         /// The scenarios around its forecast.
         paths: SpeedPaths,
     },
+    /// [`Prediction::SampleSpeedPaths`] whose scenarios are recorded forecast-error paths
+    /// rather than Gaussian points along one direction: each scenario moves the forecast by
+    /// one representative path with its own weight (e.g. the train trips' errors clustered
+    /// with [`lifedrive_mpc::cluster_paths`]), so a skewed error (braking sharper than
+    /// accelerating) keeps its skew. See [`EmpiricalPaths`].
+    SampleSpeedEmpiricalPaths {
+        /// The sampled-speed forecaster (the scenarios' centre).
+        spec: lifedrive_mpc::PredictorSpec,
+        /// The weighted paths added to its forecast.
+        paths: EmpiricalPaths,
+    },
+}
+
+/// The speed scenarios of a [`Prediction::SampleSpeedEmpiricalPaths`] horizon.
+///
+/// Scenario `k` moves every forecast sample `i = 1, 2, ...` steps ahead to
+/// `max(0, max(0, v_i) + scale x path_k[i - 1])` (beyond the path's length its last value
+/// holds), with probability `weight_k`. Convention: a path is the recorded speed less the
+/// forecast clipped at 0 (what [`crate::sample_forecast_residuals`] returns), so the scenario
+/// with `scale` = 1 replays a recorded error; a `scale` below 1 tempers every scenario toward
+/// the forecast. Each scenario costs a horizon solve and its tables.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct EmpiricalPaths {
+    /// The paths (m/s, entry `i` the offset `i + 1` steps ahead) and their weights: at least
+    /// two, weights positive and summing to 1.
+    pub scenarios: Vec<lifedrive_mpc::WeightedPath>,
+    /// The factor on every path, in [0, 1] usually. Default 1 (the paths as recorded).
+    pub scale: f64,
+    /// A scenario the vehicle cannot follow from a state (a recorded error added to another
+    /// forecast may ask more than the motors give): left out there, the others renormalised
+    /// ([`lifedrive_mpc::InfeasibleScenario::Skip`], the default), or the state infeasible.
+    pub infeasible: lifedrive_mpc::InfeasibleScenario,
+}
+
+impl Default for EmpiricalPaths {
+    fn default() -> Self {
+        Self {
+            scenarios: Vec::new(),
+            scale: 1.0,
+            infeasible: lifedrive_mpc::InfeasibleScenario::Skip,
+        }
+    }
+}
+
+impl EmpiricalPaths {
+    /// Checks that there are at least two scenarios, each path not empty and finite, the
+    /// weights positive and summing to 1 (within 1e-9), and the scale finite and not negative.
+    ///
+    /// # Errors
+    /// [`EmsError::Setting`] naming the field.
+    pub fn validate(&self) -> Result<(), EmsError> {
+        if self.scenarios.len() < 2 {
+            return Err(setting(
+                "paths.scenarios",
+                format!("{} scenarios", self.scenarios.len()),
+                "at least 2 weighted paths (one is a point forecast)",
+            ));
+        }
+        for (k, s) in self.scenarios.iter().enumerate() {
+            if !(s.weight.is_finite() && s.weight > 0.0) {
+                return Err(setting(
+                    format!("paths.scenarios[{k}].weight"),
+                    s.weight,
+                    "a finite weight > 0",
+                ));
+            }
+            if s.path.is_empty() {
+                return Err(setting(
+                    format!("paths.scenarios[{k}].path"),
+                    "[]",
+                    "the offset of at least the first step ahead",
+                ));
+            }
+            if let Some(i) = s.path.iter().position(|x| !x.is_finite()) {
+                return Err(setting(
+                    format!("paths.scenarios[{k}].path[{i}]"),
+                    s.path[i],
+                    "a finite offset, m/s",
+                ));
+            }
+        }
+        let sum: f64 = self.scenarios.iter().map(|s| s.weight).sum();
+        if (sum - 1.0).abs() > 1e-9 {
+            return Err(setting(
+                "paths.scenarios[..].weight",
+                format!("{sum} in sum"),
+                "weights summing to 1",
+            ));
+        }
+        if !(self.scale.is_finite() && self.scale >= 0.0) {
+            return Err(setting("paths.scale", self.scale, "a finite scale >= 0"));
+        }
+
+        Ok(())
+    }
 }
 
 /// The speed scenarios of a [`Prediction::SampleSpeedPaths`] horizon.
@@ -870,6 +966,10 @@ impl MpcOptions {
                 spec.build()?;
                 paths.validate()?;
             }
+            Prediction::SampleSpeedEmpiricalPaths { spec, paths } => {
+                spec.build()?;
+                paths.validate()?;
+            }
             _ => {}
         }
         Ok(())
@@ -948,6 +1048,30 @@ mod tests {
         );
         let bad: MpcOptions = ron::from_str(&text.replace("gap: Skip", "points: 4"))?;
         assert!(bad.validate().is_err());
+        Ok(())
+    }
+
+    #[test]
+    fn empirical_path_predictions_come_from_ron() -> Result<(), Box<dyn std::error::Error>> {
+        let text = "(prediction_horizon: 5, prediction: SampleSpeedEmpiricalPaths(spec: \
+                    DirectArx((signal: Increment, coefficients: [[0.5], [0.75]], \
+                    intercepts: [0.0, 0.0])), paths: (scenarios: [(weight: 0.25, path: \
+                    [-0.1, -0.3]), (weight: 0.75, path: [0.05])], scale: 0.7)))";
+        let options: MpcOptions = ron::from_str(text)?;
+        options.validate()?;
+        let Prediction::SampleSpeedEmpiricalPaths { paths, .. } = &options.prediction else {
+            return Err(format!("{:?}", options.prediction).into());
+        };
+        assert_eq!(paths.scenarios.len(), 2);
+        assert_eq!(paths.scale, 0.7);
+        assert_eq!(paths.infeasible, lifedrive_mpc::InfeasibleScenario::Skip);
+        let bad: MpcOptions = ron::from_str(&text.replace("weight: 0.75", "weight: 0.8"))?;
+        assert_eq!(
+            bad.validate().map_err(|e| e.to_string()).err().as_deref(),
+            Some(
+                "`paths.scenarios[..].weight` = 1.05 in sum is invalid: expected weights summing to 1"
+            )
+        );
         Ok(())
     }
 

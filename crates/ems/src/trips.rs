@@ -153,7 +153,8 @@ pub fn speed_forecast_rmse(
         Prediction::Speed(spec) => spec.clone(),
         Prediction::SampleSpeed(spec)
         | Prediction::SampleSpeedScenarios { spec, .. }
-        | Prediction::SampleSpeedPaths { spec, .. } => {
+        | Prediction::SampleSpeedPaths { spec, .. }
+        | Prediction::SampleSpeedEmpiricalPaths { spec, .. } => {
             return Ok(Some(sample_forecast_rmse(spec, cycle, max_ahead)?));
         }
         Prediction::ExpDecay {
