@@ -49,8 +49,8 @@ pub(crate) struct Args {
     #[arg(long, value_enum, value_delimiter = ',', default_value = "exp-decay")]
     pub(crate) predictor: Vec<PredictorArg>,
     /// Every predictor (exp-decay, hold, perfect, constant- and decaying-acceleration, markov,
-    /// arx, markov-samples, arx-samples, direct-arx-samples, arx-samples-scenarios) instead of
-    /// `--predictor`.
+    /// arx, markov-samples, arx-samples, direct-arx-samples, arx-samples-scenarios,
+    /// direct-arx-paths, direct-arx-clusters) instead of `--predictor`.
     #[arg(long)]
     pub(crate) all_predictors: bool,
     /// Print a JSON array instead of a table.
@@ -66,7 +66,7 @@ pub(crate) struct Args {
 }
 
 /// Every predictor, in the order of the tables and figures.
-const ALL: [PredictorArg; 12] = [
+const ALL: [PredictorArg; 13] = [
     PredictorArg::ExpDecay,
     PredictorArg::Hold,
     PredictorArg::ConstantAcceleration,
@@ -78,6 +78,7 @@ const ALL: [PredictorArg; 12] = [
     PredictorArg::DirectArxSamples,
     PredictorArg::ArxSamplesScenarios,
     PredictorArg::DirectArxPaths,
+    PredictorArg::DirectArxClusters,
     PredictorArg::Perfect,
 ];
 
@@ -381,13 +382,21 @@ pub(crate) fn run(args: &Args) -> Result<()> {
             )
         })
         .collect();
+    let scenarios = scenario_csv(&predictors, &predictions);
     if let Some(dir) = &args.out {
         write_outputs(dir, &rows, &forecasts, &names, &outcomes.skipped)?;
+        if let Some(csv) = &scenarios {
+            write_file(&dir.join("horizon_scenarios.csv"), csv)?;
+        }
     }
     if args.json {
         return print_json(&rows);
     }
     print_table(&rows, &names, &outcomes.skipped, threads);
+    if let Some(csv) = &scenarios {
+        out!("Fitted scenario paths (offset m/s 1, 2, ... steps ahead; the last holds beyond):");
+        out!("{}", csv.trim_end());
+    }
     Ok(())
 }
 
@@ -470,8 +479,31 @@ fn color(p: PredictorArg) -> RGBColor {
         PredictorArg::DirectArxSamples => RGBColor(140, 86, 75),
         PredictorArg::ArxSamplesScenarios => RGBColor(188, 189, 34),
         PredictorArg::DirectArxPaths => RGBColor(23, 190, 207),
+        PredictorArg::DirectArxClusters => RGBColor(255, 187, 120),
         PredictorArg::Perfect => RGBColor(0, 0, 0),
     }
+}
+
+/// The fitted scenarios of the predictors with recorded ones (`direct-arx-clusters`) as CSV:
+/// predictor, scenario, weight, scale, then the path's offsets 1, 2, ... steps ahead, m/s;
+/// none if no predictor has them.
+fn scenario_csv(predictors: &[PredictorArg], predictions: &[Prediction]) -> Option<String> {
+    let mut csv = String::new();
+    for (arg, prediction) in predictors.iter().zip(predictions) {
+        if let Prediction::SampleSpeedEmpiricalPaths { paths, .. } = prediction {
+            for (k, s) in paths.scenarios.iter().enumerate() {
+                let offsets: Vec<String> = s.path.iter().map(|x| format!("{x:.4}")).collect();
+                csv.push_str(&format!(
+                    "{},{k},{:.5},{},{}\n",
+                    arg.name(),
+                    s.weight,
+                    paths.scale,
+                    offsets.join(",")
+                ));
+            }
+        }
+    }
+    (!csv.is_empty()).then(|| format!("predictor,scenario,weight,scale,offsets_m_s\n{csv}"))
 }
 
 fn write_file(path: &Path, text: &str) -> Result<()> {

@@ -7,13 +7,13 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lifedrive_ems::{
-    ArxSignal, BetaScaling, Bounds, Conventions, DecayTable, DirectArx, Ems, EmsError, EmsResult,
-    EmsSettings, FailureMode, FlankAccounting, MemoryPlan, MinerRule, MpcOptions, OnUnfollowable,
-    PartResult, Prediction, PredictorSpec, ScenarioGap, SpeedPaths, SpeedPrediction,
-    StageScenarios, StageTables, StaticConvention, StaticLimits, StepRecord, StorageChoice,
-    Strategy, TableStorage, TrainedSpeed, TripSet, Undelivered, Weights, fit_speed_predictor,
-    paper_beta, sample_forecast_spread, sample_increment_spread, trip_sample_speeds, trip_speeds,
-    trip_split,
+    ArxSignal, BetaScaling, Bounds, Conventions, DecayTable, DirectArx, EmpiricalPaths, Ems,
+    EmsError, EmsResult, EmsSettings, FailureMode, FlankAccounting, InfeasibleScenario, MemoryPlan,
+    MinerRule, MpcOptions, OnUnfollowable, PartResult, Prediction, PredictorSpec, ScenarioGap,
+    SpeedPaths, SpeedPrediction, StageScenarios, StageTables, StaticConvention, StaticLimits,
+    StepRecord, StorageChoice, Strategy, TableStorage, TrainedSpeed, TripSet, Undelivered, Weights,
+    cluster_paths, fit_speed_predictor, paper_beta, sample_forecast_residuals,
+    sample_forecast_spread, sample_increment_spread, trip_sample_speeds, trip_speeds, trip_split,
 };
 use lifedrive_powertrain::{DriveCycle, LoadOptions, Speed4e, Vehicle};
 use serde::Serialize;
@@ -503,6 +503,18 @@ const PATHS_SCALE: f64 = 0.5;
 /// The Gauss-Hermite points of `direct-arx-paths` (chosen with [`PATHS_SCALE`]).
 const PATHS_POINTS: usize = 5;
 
+/// The scenarios of `direct-arx-clusters`: the train trips' forecast-error paths clustered into
+/// this many (k-means).
+const CLUSTER_PATHS: usize = 5;
+
+/// The steps ahead the error paths of `direct-arx-clusters` are clustered over: those of
+/// `m_p` = 9 (8 predicted samples); beyond them the last offset holds.
+const CLUSTER_STEPS: usize = 8;
+
+/// The factor on `direct-arx-clusters`' paths (1: as recorded): chosen on the train trips alone
+/// (0.35-1; docs/results/horizon-study.md, "Scenarios of the speed path").
+const CLUSTER_SCALE: f64 = 0.7;
+
 /// The predictor of the receding-horizon controller.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
 #[serde(rename_all = "kebab-case")]
@@ -541,6 +553,11 @@ pub(crate) enum PredictorArg {
     /// half the train trips' RMS forecast error of each step ahead): the first control of the
     /// least expected cost over them, at 5 horizon solves per step.
     DirectArxPaths,
+    /// `direct-arx-samples` over 5 recorded scenarios of the speed path: the train trips'
+    /// forecast-error paths (1-8 steps ahead) clustered by k-means, each centre at 0.7 x added
+    /// to the forecast with its cluster's share as its weight (a skewed error keeps its skew),
+    /// a scenario the car cannot follow left out; 5 horizon solves per step.
+    DirectArxClusters,
 }
 
 impl PredictorArg {
@@ -594,7 +611,7 @@ impl PredictorArg {
                     },
                 }
             }
-            Self::DirectArxSamples | Self::DirectArxPaths => {
+            Self::DirectArxSamples | Self::DirectArxPaths | Self::DirectArxClusters => {
                 let dir = resolve(Path::new("cycles/real"));
                 let train = trip_sample_speeds(&dir, TripSet::Train)
                     .with_context(|| format!("the train trips of {}", dir.display()))?;
@@ -608,6 +625,16 @@ impl PredictorArg {
                 )?);
                 if self == Self::DirectArxSamples {
                     Prediction::SampleSpeed(spec)
+                } else if self == Self::DirectArxClusters {
+                    let residuals = sample_forecast_residuals(&spec, &train, CLUSTER_STEPS)?;
+                    Prediction::SampleSpeedEmpiricalPaths {
+                        spec,
+                        paths: EmpiricalPaths {
+                            scenarios: cluster_paths(&residuals, CLUSTER_PATHS)?,
+                            scale: CLUSTER_SCALE,
+                            infeasible: InfeasibleScenario::Skip,
+                        },
+                    }
                 } else {
                     let spread = sample_forecast_spread(&spec, &train, DIRECT_ARX_STEPS_AHEAD)?;
                     Prediction::SampleSpeedPaths {
@@ -637,6 +664,7 @@ impl PredictorArg {
             Self::DirectArxSamples => "direct-arx-samples",
             Self::ArxSamplesScenarios => "arx-samples-scenarios",
             Self::DirectArxPaths => "direct-arx-paths",
+            Self::DirectArxClusters => "direct-arx-clusters",
         }
     }
 }
