@@ -139,6 +139,66 @@ impl Em1Place {
     }
 }
 
+/// Where ST2's needed wheel torque puts EM2 in one gear ([`Em2Screen::range`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Em2Range {
+    /// Past EM2's motoring limit: [`Speed4eAtSpeed::complete`] gives
+    /// [`Infeasible::Em2TorqueAboveMax`].
+    PastMax,
+    /// Below EM2's generating limit: EM2 sits at the limit and the brake takes the rest
+    /// ([`Speed4eAtSpeed::complete_at_em2_min`] is `complete`'s point).
+    AtMin,
+    /// Neither is certain without solving ST2's loss row: call `complete`.
+    Solve,
+}
+
+/// Bounds of one gear at one speed on ST2's needed wheel torque
+/// ([`Em1Side::st2_needed_nm`]) that tell, without solving ST2's loss row, whether EM2 is past
+/// its motoring limit or at its generating limit, and EM2's point at that limit
+/// ([`Speed4eAtSpeed::em2_screen`]).
+///
+/// The bounds are node values of the row (a solution in a segment lies between the segment's
+/// torques), so the verdicts are certain, not approximations: a needed torque near a limit is
+/// [`Em2Range::Solve`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Em2Screen {
+    ratio: f64,
+    /// `needed / ratio` at or above: past the motoring limit.
+    past_max: f64,
+    /// `needed / ratio` below: under the generating limit.
+    below_min: f64,
+    /// EM2 at its generating limit.
+    at_min: MachinePoint,
+}
+
+impl Em2Screen {
+    /// Where `needed_nm` (ST2's needed wheel torque) puts EM2; a NaN is [`Em2Range::Solve`].
+    #[must_use]
+    #[inline(always)]
+    pub fn range(&self, needed_nm: f64) -> Em2Range {
+        // The argument of `PathAtSpeed::invert` in `complete`, the same bits.
+        self.range_of(needed_nm / self.ratio)
+    }
+
+    /// [`Em2Screen::range`] of `u`, the needed torque over the ratio.
+    #[inline(always)]
+    fn range_of(&self, u: f64) -> Em2Range {
+        if u >= self.past_max {
+            Em2Range::PastMax
+        } else if u < self.below_min {
+            Em2Range::AtMin
+        } else {
+            Em2Range::Solve
+        }
+    }
+
+    /// EM2's point at its generating limit ([`Em2Range::AtMin`]'s EM2 point).
+    #[must_use]
+    pub fn at_min(&self) -> &MachinePoint {
+        &self.at_min
+    }
+}
+
 /// A feasible operating point with every power and loss (all in W, losses `>= 0`).
 ///
 /// Energy balance: `battery.terminal_power_w == wheel_power_w() + total_loss_w()
@@ -1054,6 +1114,115 @@ impl<'a> Speed4eAtSpeed<'a> {
     }
 }
 
+impl Speed4eAtSpeed<'_> {
+    /// The bounds of [`Em2Screen`] for `gear` at this speed; `None` in neutral or at EM2's
+    /// over-speed.
+    #[must_use]
+    pub fn em2_screen(&self, gear: St2Gear) -> Option<Em2Screen> {
+        let path = self.em2_path(gear)?;
+        if path.over_speed.is_some() {
+            return None;
+        }
+        let (y, g) = (path.gear_axis.nodes, &path.gear_net_nm[..]);
+        let n = y.len().min(g.len());
+        let (lo, hi) = (path.min_torque_nm, path.max_torque_nm);
+        let (&y0, &g0, &y_end, &g_end) = (y.first()?, g.first()?, y.get(n - 1)?, g.get(n - 1)?);
+        // `invert` beyond the row adds the edge's offset, `u + c`, monotone in `u`: every `u`
+        // from `above` on is past the motoring limit, every `u` below `below` under the
+        // generating limit.
+        let above = first_sum_above(y_end - g_end, hi).max(g_end.next_up());
+        let below = first_sum_not_below(y0 - g0, lo).min(g0);
+        // In segment `j` (`g[j] <= u`, `j <= n - 2`) the solution lies in `[y[j], y[j + 1]]`
+        // (`lerp` is clamped to the segment): from the first node `k <= n - 2` above the
+        // motoring limit every `u >= g[k]` is past it, and below the last node `m >= 1` under
+        // the generating limit every `u < g[m]` is under it.
+        let past_max = match (0..n.saturating_sub(1)).find(|&k| y[k] > hi) {
+            Some(k) if above <= g_end.next_up() => g[k],
+            _ => above,
+        };
+        // (Only where the limits are ordered: under a limit above the other, EM2 may be past
+        // both.)
+        let below_min = match (1..n).rev().find(|&m| y[m] < lo) {
+            Some(m) if lo <= hi && below >= g0 => g[m],
+            _ if lo <= hi => below,
+            _ => f64::NEG_INFINITY,
+        };
+        // `complete`'s clamped branch.
+        let at = path.gear_axis.locate(lo);
+        Some(Em2Screen {
+            ratio: path.ratio,
+            past_max,
+            below_min,
+            at_min: path.machine_point(lo, path.machine_place(lo, at)),
+        })
+    }
+
+    /// The battery's terminal power of `em1` (from [`Speed4eAtSpeed::em1_side`] at this
+    /// speed) with EM2 at its generating limit (`screen` from [`Speed4eAtSpeed::em2_screen`]
+    /// at this speed): [`Speed4eAtSpeed::complete`]'s battery power, the same bits, for a needed
+    /// torque whose [`Em2Screen::range`] is [`Em2Range::AtMin`].
+    ///
+    /// # Errors
+    /// The battery's limit as an [`Infeasible`].
+    #[inline(always)]
+    pub fn complete_at_em2_min(
+        &self,
+        em1: &Em1Side,
+        screen: &Em2Screen,
+    ) -> Result<f64, Infeasible> {
+        let terminal_power_w = em1.point.electric_power_w
+            + screen.at_min.electric_power_w
+            + self.model.vehicle.auxiliary_power_w;
+        Ok(self
+            .model
+            .vehicle
+            .battery
+            .draw(terminal_power_w)?
+            .terminal_power_w)
+    }
+}
+
+/// The least `x` with `x + c > bound` in floating point (the sum is monotone in `x`);
+/// infinity if none is found.
+fn first_sum_above(c: f64, bound: f64) -> f64 {
+    first_where(bound - c, |x| x + c > bound)
+}
+
+/// The least `x` with `x + c >= bound` in floating point; every smaller `x` gives a sum below
+/// `bound`. Negative infinity if none is found (no `x` is then certain to be below).
+fn first_sum_not_below(c: f64, bound: f64) -> f64 {
+    match first_where(bound - c, |x| x + c >= bound) {
+        f64::INFINITY => f64::NEG_INFINITY,
+        x => x,
+    }
+}
+
+/// The least float at which the monotone predicate `holds` turns true, searched by ulps from
+/// a `guess` within a few ulps of it; infinity when the guess is not finite or the search does
+/// not settle.
+fn first_where(guess: f64, holds: impl Fn(f64) -> bool) -> f64 {
+    if !guess.is_finite() {
+        return f64::INFINITY;
+    }
+    let mut x = guess;
+    for _ in 0..64 {
+        if holds(x) {
+            break;
+        }
+        x = x.next_up();
+    }
+    for _ in 0..64 {
+        if !holds(x) {
+            return f64::INFINITY;
+        }
+        if !holds(x.next_down()) {
+            return x;
+        }
+        x = x.next_down();
+    }
+    f64::INFINITY
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1064,6 +1233,53 @@ mod tests {
             assert_eq!(St2Gear::from_index(g.index()), Some(g));
         }
         assert_eq!(St2Gear::from_index(3), None);
+    }
+
+    /// At and around the screen's bounds (where rounding decides) and across the rows, its
+    /// verdicts are those of `invert` and the limits, at every speed of the committed maps.
+    #[test]
+    fn the_em2_screens_bounds_are_certain() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../maps/speed4e");
+        let model = Speed4e::from_dir(dir).unwrap();
+        let mut slice = model.at_wheel_speed(0.0).unwrap();
+        let mut decided = 0;
+        for k in 0..=240 {
+            slice.set_wheel_speed(0.5 * f64::from(k)).unwrap();
+            for (g, gear) in [St2Gear::First, St2Gear::Second].into_iter().enumerate() {
+                let Some(screen) = slice.em2_screen(gear) else {
+                    continue;
+                };
+                let path = &slice.em2[g];
+                let (first, last) = (
+                    path.gear_net_nm[0],
+                    path.gear_net_nm[path.gear_net_nm.len() - 1],
+                );
+                let mut probes = vec![screen.past_max, screen.below_min];
+                probes.extend(
+                    (0..=400).map(|i| first - 5.0 + (last - first + 10.0) * f64::from(i) / 400.0),
+                );
+                for p in probes.into_iter().filter(|p| p.is_finite()) {
+                    let mut u = p;
+                    for _ in 0..4 {
+                        u = u.next_down();
+                    }
+                    for _ in 0..9 {
+                        let (t, _) = path.invert(u);
+                        match screen.range_of(u) {
+                            Em2Range::PastMax => assert!(t > path.max_torque_nm, "{u} {t}"),
+                            Em2Range::AtMin => assert!(
+                                t < path.min_torque_nm && path.min_torque_nm <= path.max_torque_nm,
+                                "{u} {t}"
+                            ),
+                            Em2Range::Solve => decided -= 1,
+                        }
+                        decided += 1;
+                        u = u.next_up();
+                    }
+                }
+            }
+        }
+        assert!(decided > 0, "{decided}");
     }
 
     #[test]

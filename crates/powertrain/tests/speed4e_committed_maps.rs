@@ -74,3 +74,61 @@ proptest! {
         }
     }
 }
+
+/// The screen's verdicts are `complete`'s: past the motoring limit it refuses the point, below
+/// the generating limit it gives the clamped point's battery power, bit for bit; and the screen
+/// decides most needed torques (it is not always `Solve`).
+#[test]
+fn the_em2_screen_agrees_with_complete() {
+    use lifedrive_powertrain::{Em2Range, Infeasible};
+    let m = model();
+    let mut slice = m.at_wheel_speed(0.0).unwrap();
+    let mut decided = [0usize; 3];
+    for k in 0..=24 {
+        let w = 118.0 * f64::from(k) / 24.0;
+        slice.set_wheel_speed(w).unwrap();
+        let Ok((t1_min, t1_max)) = slice.em1_torque_limits_nm() else {
+            continue;
+        };
+        for gear in [St2Gear::First, St2Gear::Second] {
+            let Some(screen) = slice.em2_screen(gear) else {
+                assert!(slice.em2_torque_limits_nm(gear).is_err());
+                continue;
+            };
+            for i in 0..=8 {
+                let t1 = t1_min + (t1_max - t1_min) * f64::from(i) / 8.0;
+                let em1 = slice.em1_side(t1).unwrap();
+                for q in -400..=400 {
+                    let wheel_torque_nm = 12.5 * f64::from(q);
+                    let point = slice.complete(wheel_torque_nm, &em1, gear);
+                    match screen.range(em1.st2_needed_nm(wheel_torque_nm)) {
+                        Em2Range::PastMax => {
+                            decided[0] += 1;
+                            assert!(
+                                matches!(point, Err(Infeasible::Em2TorqueAboveMax { .. })),
+                                "{w} {gear:?} {t1} {wheel_torque_nm}: {point:?}"
+                            );
+                        }
+                        Em2Range::AtMin => {
+                            decided[1] += 1;
+                            let lean = slice.complete_at_em2_min(&em1, &screen);
+                            let point = point.map(|p| {
+                                assert_eq!(p.em2, *screen.at_min());
+                                p.battery_power_w().to_bits()
+                            });
+                            assert_eq!(
+                                format!("{point:?}"),
+                                format!("{:?}", lean.map(f64::to_bits))
+                            );
+                        }
+                        Em2Range::Solve => decided[2] += 1,
+                    }
+                }
+            }
+        }
+    }
+    assert!(
+        decided[0] > decided[2] && decided[1] > decided[2],
+        "{decided:?}"
+    );
+}

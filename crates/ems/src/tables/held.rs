@@ -9,7 +9,7 @@
 //! 1e-15 N m vanishes next to ST1's output). Every value is computed by the same functions as
 //! [`StageBuilder::fill`], so the tables are the same bits (`tests::held_equals_fill`).
 
-use lifedrive_powertrain::{Em1Side, Infeasible, St2Gear, WheelRequest};
+use lifedrive_powertrain::{Em1Side, Em2Range, Em2Screen, Infeasible, St2Gear, WheelRequest};
 
 use super::{Entry, Side, Stage, StageBuilder};
 use crate::{EmsError, Shortfall};
@@ -43,6 +43,9 @@ pub(crate) struct HeldSpeed {
     grid: Vec<(f64, Option<Em1Side>, Side)>,
     /// Per in-gear control (`c - 1`): the needed ST2 torque's bits and what it gave.
     memo: Vec<(u64, Em2Outcome)>,
+    /// Per gear (first, second): the bounds that place EM2 without solving ST2's loss row and
+    /// the pinion's side at EM2's generating limit (`None` when the gear is closed).
+    screens: [Option<(Em2Screen, Side)>; 2],
 }
 
 impl HeldSpeed {
@@ -116,9 +119,10 @@ impl StageBuilder<'_> {
             Err(_) => {}
         }
         for (g, gear) in [St2Gear::First, St2Gear::Second].into_iter().enumerate() {
-            if slice.em2_torque_limits_nm(gear).is_err() {
+            // A closed gear (EM2 over its speed) has no screen.
+            let Some((screen, at_min_pinion)) = held.screens[g] else {
                 continue;
-            }
+            };
             let base = 1 + g * n;
             for (j, (t, em1, sun)) in held.grid.iter().enumerate() {
                 let c = base + j;
@@ -126,25 +130,53 @@ impl StageBuilder<'_> {
                 let Some(em1) = em1 else {
                     continue;
                 };
-                let needed = em1.st2_needed_nm(torque).to_bits();
-                let Some((memo_bits, outcome)) = held.memo.get_mut(c - 1) else {
-                    continue;
-                };
-                if *memo_bits != needed || matches!(outcome, Em2Outcome::Unknown) {
-                    points += 1;
-                    *outcome = match slice.complete(torque, em1, gear) {
-                        Ok(p) => Em2Outcome::Feasible {
-                            em2_torque_nm: p.em2.torque_nm,
-                            energy_j: p.battery_power_w() * dt_s,
-                            pinion: self.pinion_side(p.em2.torque_nm, p.em2.speed_rad_s, dt_s),
-                        },
-                        Err(Infeasible::BatteryDischargeAboveMax { power_w, .. }) => {
-                            Em2Outcome::Battery { power_w }
+                let needed_nm = em1.st2_needed_nm(torque);
+                let at_min;
+                let outcome = match screen.range(needed_nm) {
+                    // `complete` would refuse it: the entry stays infeasible.
+                    Em2Range::PastMax => continue,
+                    Em2Range::AtMin => {
+                        points += 1;
+                        at_min = match slice.complete_at_em2_min(em1, &screen) {
+                            Ok(power_w) => Em2Outcome::Feasible {
+                                em2_torque_nm: screen.at_min().torque_nm,
+                                energy_j: power_w * dt_s,
+                                pinion: at_min_pinion,
+                            },
+                            Err(Infeasible::BatteryDischargeAboveMax { power_w, .. }) => {
+                                Em2Outcome::Battery { power_w }
+                            }
+                            Err(_) => Em2Outcome::Infeasible,
+                        };
+                        &at_min
+                    }
+                    Em2Range::Solve => {
+                        let needed = needed_nm.to_bits();
+                        let Some((memo_bits, outcome)) = held.memo.get_mut(c - 1) else {
+                            continue;
+                        };
+                        if *memo_bits != needed || matches!(outcome, Em2Outcome::Unknown) {
+                            points += 1;
+                            *outcome = match slice.complete(torque, em1, gear) {
+                                Ok(p) => Em2Outcome::Feasible {
+                                    em2_torque_nm: p.em2.torque_nm,
+                                    energy_j: p.battery_power_w() * dt_s,
+                                    pinion: self.pinion_side(
+                                        p.em2.torque_nm,
+                                        p.em2.speed_rad_s,
+                                        dt_s,
+                                    ),
+                                },
+                                Err(Infeasible::BatteryDischargeAboveMax { power_w, .. }) => {
+                                    Em2Outcome::Battery { power_w }
+                                }
+                                Err(_) => Em2Outcome::Infeasible,
+                            };
+                            *memo_bits = needed;
                         }
-                        Err(_) => Em2Outcome::Infeasible,
-                    };
-                    *memo_bits = needed;
-                }
+                        outcome
+                    }
+                };
                 match *outcome {
                     Em2Outcome::Feasible {
                         em2_torque_nm,
@@ -216,6 +248,12 @@ impl StageBuilder<'_> {
         }
         held.memo.clear();
         held.memo.resize(2 * n, (0, Em2Outcome::Unknown));
+        for (g, gear) in [St2Gear::First, St2Gear::Second].into_iter().enumerate() {
+            held.screens[g] = self.slice.em2_screen(gear).map(|screen| {
+                let p = screen.at_min();
+                (screen, self.pinion_side(p.torque_nm, p.speed_rad_s, dt_s))
+            });
+        }
         held.key = Some((w.to_bits(), dt_s.to_bits()));
         Ok(true)
     }
