@@ -32,8 +32,8 @@ pub use infeasible::Infeasible;
 pub use lifedrive_load::{LoadOptions, Plausibility, PlausibleRange};
 pub use machine::{ElectricMachine, ElectricMachineSpec, MachineEfficiency, MachineKind};
 pub use speed4e::{
-    Em1Place, Em1Side, Em2Range, Em2Screen, MachinePoint, OperatingPoint, Speed4e, Speed4eAtSpeed,
-    St2Gear,
+    Em1Place, Em1Side, Em2Draw, Em2Range, Em2Screen, MachinePoint, OperatingPoint, Speed4e,
+    Speed4eAtSpeed, St2Gear,
 };
 pub use transmission::{Gear, Transmission};
 pub use vehicle::{RoadLoad, RollingResistance, Vehicle, WheelRequest};

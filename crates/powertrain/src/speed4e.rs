@@ -139,6 +139,17 @@ impl Em1Place {
     }
 }
 
+/// What a stage table reads of an in-gear operating point ([`Speed4eAtSpeed::complete_draw`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Em2Draw {
+    /// EM2's torque, N m.
+    pub em2_torque_nm: f64,
+    /// EM2's speed, rad/s.
+    pub em2_speed_rad_s: f64,
+    /// The battery's terminal power, eq. (4), W.
+    pub battery_power_w: f64,
+}
+
 /// Where ST2's needed wheel torque puts EM2 in one gear ([`Em2Screen::range`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Em2Range {
@@ -162,6 +173,8 @@ pub enum Em2Range {
 /// [`Em2Range::Solve`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Em2Screen {
+    /// Whether the gear is the second.
+    second: bool,
     ratio: f64,
     /// `needed / ratio` at or above: past the motoring limit.
     past_max: f64,
@@ -726,6 +739,31 @@ impl<'a> PathAtSpeed<'a> {
         }
     }
 
+    /// EM2's torque closing eq. (3) for ST2's needed wheel torque (this path in gear), its
+    /// place on the gear axis and ST2's output: at the generating limit if the solution is
+    /// below it (the brake takes the rest).
+    ///
+    /// # Errors
+    /// [`Infeasible::Em2TorqueAboveMax`] past the motoring limit (or for a NaN).
+    #[inline(always)]
+    fn close(&self, needed_nm: f64) -> Result<(f64, (usize, f64), f64), Infeasible> {
+        let (torque_nm, at_gear) = self.invert(needed_nm / self.ratio);
+        if torque_nm.is_nan() || torque_nm > self.max_torque_nm {
+            return Err(Infeasible::Em2TorqueAboveMax {
+                torque_nm,
+                max_nm: self.max_torque_nm,
+            });
+        }
+        Ok(if torque_nm < self.min_torque_nm {
+            // EM2 at its generating limit; the brake takes the rest.
+            let t = self.min_torque_nm;
+            let at = self.gear_axis.locate(t);
+            (t, at, self.ratio * (t - lerp_at(&self.gear_loss_nm, at)))
+        } else {
+            (torque_nm, at_gear, needed_nm)
+        })
+    }
+
     /// Solves `T - T_loss(T) = u` on the gear row (see
     /// [`crate::transmission`]); returns the torque and its place on the gear
     /// axis. Beyond the row the loss is the edge loss, as when clamped.
@@ -1064,21 +1102,7 @@ impl<'a> Speed4eAtSpeed<'a> {
                     return Err(over);
                 }
                 let needed_nm = Em1Side::needed(wheel_torque_nm, st1_output_torque_nm);
-                let (torque_nm, at_gear) = path.invert(needed_nm / path.ratio);
-                if torque_nm.is_nan() || torque_nm > path.max_torque_nm {
-                    return Err(Infeasible::Em2TorqueAboveMax {
-                        torque_nm,
-                        max_nm: path.max_torque_nm,
-                    });
-                }
-                let (em2_torque_nm, at_gear, output_nm) = if torque_nm < path.min_torque_nm {
-                    // EM2 at its generating limit; the brake takes the rest.
-                    let t = path.min_torque_nm;
-                    let at = path.gear_axis.locate(t);
-                    (t, at, path.ratio * (t - lerp_at(&path.gear_loss_nm, at)))
-                } else {
-                    (torque_nm, at_gear, needed_nm)
-                };
+                let (em2_torque_nm, at_gear, output_nm) = path.close(needed_nm)?;
                 st2_output_torque_nm = output_nm;
                 st2_loss_w = lerp_at(&path.gear_loss_nm, at_gear) * path.speed_rad_s;
                 brake_torque_nm = (needed_nm - output_nm).min(0.0);
@@ -1150,10 +1174,47 @@ impl Speed4eAtSpeed<'_> {
         // `complete`'s clamped branch.
         let at = path.gear_axis.locate(lo);
         Some(Em2Screen {
+            second: gear == St2Gear::Second,
             ratio: path.ratio,
             past_max,
             below_min,
             at_min: path.machine_point(lo, path.machine_place(lo, at)),
+        })
+    }
+
+    /// [`Speed4eAtSpeed::complete`] in `screen`'s gear (from [`Speed4eAtSpeed::em2_screen`]
+    /// at this speed) reduced to what a stage table reads: EM2's torque and speed and the
+    /// battery's terminal power, the same bits, by the same functions, without building the
+    /// whole point.
+    ///
+    /// # Errors
+    /// As [`Speed4eAtSpeed::complete`] in that gear.
+    #[inline(always)]
+    pub fn complete_draw(
+        &self,
+        wheel_torque_nm: f64,
+        em1: &Em1Side,
+        screen: &Em2Screen,
+    ) -> Result<Em2Draw, Infeasible> {
+        let path = &self.em2[usize::from(screen.second)];
+        if let Some(over) = path.over_speed {
+            return Err(over);
+        }
+        let needed_nm = Em1Side::needed(wheel_torque_nm, em1.st1_output_torque_nm);
+        let (em2_torque_nm, at_gear, _) = path.close(needed_nm)?;
+        let em2 = path.machine_point(em2_torque_nm, path.machine_place(em2_torque_nm, at_gear));
+        let terminal_power_w = em1.point.electric_power_w
+            + em2.electric_power_w
+            + self.model.vehicle.auxiliary_power_w;
+        Ok(Em2Draw {
+            em2_torque_nm,
+            em2_speed_rad_s: em2.speed_rad_s,
+            battery_power_w: self
+                .model
+                .vehicle
+                .battery
+                .draw(terminal_power_w)?
+                .terminal_power_w,
         })
     }
 

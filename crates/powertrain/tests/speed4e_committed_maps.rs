@@ -76,8 +76,9 @@ proptest! {
 }
 
 /// The screen's verdicts are `complete`'s: past the motoring limit it refuses the point, below
-/// the generating limit it gives the clamped point's battery power, bit for bit; and the screen
-/// decides most needed torques (it is not always `Solve`).
+/// the generating limit it gives the clamped point's battery power, bit for bit; the screen
+/// decides most needed torques (it is not always `Solve`); and `complete_draw` gives
+/// `complete`'s EM2 torque, speed and battery power (or error), bit for bit.
 #[test]
 fn the_em2_screen_agrees_with_complete() {
     use lifedrive_powertrain::{Em2Range, Infeasible};
@@ -101,6 +102,15 @@ fn the_em2_screen_agrees_with_complete() {
                 for q in -400..=400 {
                     let wheel_torque_nm = 12.5 * f64::from(q);
                     let point = slice.complete(wheel_torque_nm, &em1, gear);
+                    // The lean sibling reads the same values off the same arithmetic.
+                    let lean = slice.complete_draw(wheel_torque_nm, &em1, &screen);
+                    let full = point.map(|p| {
+                        [p.em2.torque_nm, p.em2.speed_rad_s, p.battery_power_w()].map(f64::to_bits)
+                    });
+                    let lean = lean.map(|d| {
+                        [d.em2_torque_nm, d.em2_speed_rad_s, d.battery_power_w].map(f64::to_bits)
+                    });
+                    assert_eq!(format!("{full:?}"), format!("{lean:?}"));
                     match screen.range(em1.st2_needed_nm(wheel_torque_nm)) {
                         Em2Range::PastMax => {
                             decided[0] += 1;

@@ -3,33 +3,20 @@
 //! With the speed held (the exp-decay predictor of eqs. 18-19, a held request), a horizon's
 //! predicted stages differ only in the requested wheel torque. Everything of a control that
 //! depends on the speed and EM1's torque alone (EM1's machine point, ST1's output, the sun's
-//! damage) is computed once per speed; an in-gear control's EM2 side depends on the request only
-//! through the torque ST2 must deliver ([`Em1Side::st2_needed_nm`]), so it is reused when that
-//! value is the same, bit for bit, as at the previous predicted stage (a decayed request of
-//! 1e-15 N m vanishes next to ST1's output). Every value is computed by the same functions as
-//! [`StageBuilder::fill`], so the tables are the same bits (`tests::held_equals_fill`).
+//! damage) is computed once per speed. An in-gear control's EM2 side depends on the request only
+//! through the torque ST2 must deliver ([`Em1Side::st2_needed_nm`]): per speed and gear an
+//! [`Em2Screen`] tells, without solving ST2's loss row, the needed torques past EM2's motoring
+//! limit (left infeasible) and those under its generating limit (EM2's point and the pinion's
+//! side there are computed once per speed); the others are solved by
+//! [`Speed4eAtSpeed::complete_draw`](lifedrive_powertrain::Speed4eAtSpeed::complete_draw),
+//! `complete` without the fields a table does not read. Every value is computed by the same
+//! functions as [`StageBuilder::fill`], so the tables are the same bits
+//! (`tests::held_equals_fill`).
 
 use lifedrive_powertrain::{Em1Side, Em2Range, Em2Screen, Infeasible, St2Gear, WheelRequest};
 
 use super::{Entry, Side, Stage, StageBuilder};
 use crate::{EmsError, Shortfall};
-
-/// What one in-gear control gave for the last value of ST2's needed torque.
-#[derive(Debug, Clone, Copy)]
-enum Em2Outcome {
-    /// Not evaluated at this speed yet.
-    Unknown,
-    /// Feasible: EM2's torque, the battery energy and the pinion's side.
-    Feasible {
-        em2_torque_nm: f64,
-        energy_j: f64,
-        pinion: Side,
-    },
-    /// The battery cannot deliver this power.
-    Battery { power_w: f64 },
-    /// Another limit.
-    Infeasible,
-}
 
 /// The per-speed state of [`StageBuilder::fill_held`] (buffers reused, no allocation after the
 /// first speed).
@@ -41,8 +28,6 @@ pub(crate) struct HeldSpeed {
     limits: (f64, f64),
     /// The EM1 grid of the speed: torque, EM1 side (or `None` if infeasible) and sun side.
     grid: Vec<(f64, Option<Em1Side>, Side)>,
-    /// Per in-gear control (`c - 1`): the needed ST2 torque's bits and what it gave.
-    memo: Vec<(u64, Em2Outcome)>,
     /// Per gear (first, second): the bounds that place EM2 without solving ST2's loss row and
     /// the pinion's side at EM2's generating limit (`None` when the gear is closed).
     screens: [Option<(Em2Screen, Side)>; 2],
@@ -57,8 +42,8 @@ impl HeldSpeed {
 
 impl StageBuilder<'_> {
     /// [`StageBuilder::fill`] for a predicted stage at the speed of the previous call (or a new
-    /// one), reusing what depends on the speed alone and the EM2 side of every control whose
-    /// needed ST2 torque did not change. The same entries, machine speeds, limits and shortfall
+    /// one), reusing what depends on the speed alone and screening EM2's limits (module docs).
+    /// The same entries, machine speeds, limits and shortfall
     /// as `fill`, bit for bit; a non-finite value or an unusual speed (EM1 over its speed or
     /// limits) is handed to `fill`, whose error names it.
     ///
@@ -124,80 +109,44 @@ impl StageBuilder<'_> {
                 continue;
             };
             let base = 1 + g * n;
-            for (j, (t, em1, sun)) in held.grid.iter().enumerate() {
-                let c = base + j;
-                let (t, sun) = (*t, *sun);
+            let entries = out.entries.get_mut(base..base + n).unwrap_or_default();
+            for (e, (t, em1, sun)) in entries.iter_mut().zip(&held.grid) {
                 let Some(em1) = em1 else {
                     continue;
                 };
-                let needed_nm = em1.st2_needed_nm(torque);
-                let at_min;
-                let outcome = match screen.range(needed_nm) {
+                // EM2's torque and speed, the battery power and the pinion's side.
+                let point = match screen.range(em1.st2_needed_nm(torque)) {
                     // `complete` would refuse it: the entry stays infeasible.
                     Em2Range::PastMax => continue,
-                    Em2Range::AtMin => {
-                        points += 1;
-                        at_min = match slice.complete_at_em2_min(em1, &screen) {
-                            Ok(power_w) => Em2Outcome::Feasible {
-                                em2_torque_nm: screen.at_min().torque_nm,
-                                energy_j: power_w * dt_s,
-                                pinion: at_min_pinion,
-                            },
-                            Err(Infeasible::BatteryDischargeAboveMax { power_w, .. }) => {
-                                Em2Outcome::Battery { power_w }
-                            }
-                            Err(_) => Em2Outcome::Infeasible,
-                        };
-                        &at_min
-                    }
-                    Em2Range::Solve => {
-                        let needed = needed_nm.to_bits();
-                        let Some((memo_bits, outcome)) = held.memo.get_mut(c - 1) else {
-                            continue;
-                        };
-                        if *memo_bits != needed || matches!(outcome, Em2Outcome::Unknown) {
-                            points += 1;
-                            *outcome = match slice.complete(torque, em1, gear) {
-                                Ok(p) => Em2Outcome::Feasible {
-                                    em2_torque_nm: p.em2.torque_nm,
-                                    energy_j: p.battery_power_w() * dt_s,
-                                    pinion: self.pinion_side(
-                                        p.em2.torque_nm,
-                                        p.em2.speed_rad_s,
-                                        dt_s,
-                                    ),
-                                },
-                                Err(Infeasible::BatteryDischargeAboveMax { power_w, .. }) => {
-                                    Em2Outcome::Battery { power_w }
-                                }
-                                Err(_) => Em2Outcome::Infeasible,
-                            };
-                            *memo_bits = needed;
-                        }
-                        outcome
-                    }
+                    Em2Range::AtMin => slice
+                        .complete_at_em2_min(em1, &screen)
+                        .map(|power_w| (screen.at_min().torque_nm, power_w, at_min_pinion)),
+                    Em2Range::Solve => slice.complete_draw(torque, em1, &screen).map(|p| {
+                        let pinion = self.pinion_side(p.em2_torque_nm, p.em2_speed_rad_s, dt_s);
+                        (p.em2_torque_nm, p.battery_power_w, pinion)
+                    }),
                 };
-                match *outcome {
-                    Em2Outcome::Feasible {
-                        em2_torque_nm,
-                        energy_j,
-                        pinion,
-                    } => {
+                points += 1;
+                match point {
+                    Ok((em2_torque_nm, power_w, pinion)) => {
+                        let energy_j = power_w * dt_s;
                         speeds[0] = em1.point.speed_rad_s;
                         speeds[usize::from(gear.index())] = pinion.speed_rad_s;
                         non_finite |= !energy_j.is_finite();
-                        let e = &mut out.entries[c];
-                        *e = Entry {
-                            em1_torque_nm: t,
+                        let mut entry = Entry {
+                            em1_torque_nm: *t,
                             energy_j,
                             em2_torque_nm,
                             ..Entry::INFEASIBLE
                         };
-                        non_finite |= self.assess_entry(e, sun, pinion, scale).is_some();
+                        non_finite |= self.assess_entry(&mut entry, *sun, pinion, scale).is_some();
+                        *e = entry;
                         feasible += 1;
                     }
-                    Em2Outcome::Battery { power_w } => battery_min_w = battery_min_w.min(power_w),
-                    Em2Outcome::Infeasible | Em2Outcome::Unknown => {}
+                    Err(Infeasible::BatteryDischargeAboveMax { power_w, .. }) => {
+                        battery_min_w = battery_min_w.min(power_w);
+                    }
+                    Err(_) => {}
                 }
             }
         }
@@ -246,8 +195,6 @@ impl StageBuilder<'_> {
             });
             held.grid.push((t, em1, sun));
         }
-        held.memo.clear();
-        held.memo.resize(2 * n, (0, Em2Outcome::Unknown));
         for (g, gear) in [St2Gear::First, St2Gear::Second].into_iter().enumerate() {
             held.screens[g] = self.slice.em2_screen(gear).map(|screen| {
                 let p = screen.at_min();
