@@ -573,6 +573,21 @@ fn lerp_at(values: &[f64], (j, t): (usize, f64)) -> f64 {
     (1.0 - t) * values[j] + t * values[j + 1]
 }
 
+/// [`lerp`] with comparisons instead of `f64::max` and `f64::min` (whose NaN handling costs
+/// more than the interpolation) where that gives the same bits: nodes ordered `y0 < y1` and
+/// neither zero (a tie of the sum with a node is then never between signed zeros, the one case
+/// where `max` and `min` may pick either) and a sum that is not NaN; else `lerp` itself.
+#[inline(always)]
+fn lerp_rising(y0: f64, y1: f64, t: f64) -> f64 {
+    let r = (1.0 - t) * y0 + t * y1;
+    if y0 < y1 && y0 != 0.0 && y1 != 0.0 && !r.is_nan() {
+        let r = if r < y0 { y0 } else { r };
+        if r > y1 { y1 } else { r }
+    } else {
+        lerp(y0, y1, t)
+    }
+}
+
 /// One machine and its gear resolved at one speed.
 #[derive(Debug, Clone)]
 struct PathAtSpeed<'a> {
@@ -779,7 +794,7 @@ impl<'a> PathAtSpeed<'a> {
         }
         let j = self.net_segment(u);
         let t = (u - g[j]) / (g[j + 1] - g[j]);
-        (lerp(y[j], y[j + 1], t), (j, t))
+        (lerp_rising(y[j], y[j + 1], t), (j, t))
     }
 
     /// [`segment`] of `u` on `gear_net_nm` (the same index): a guess from the row's mean node
@@ -1294,6 +1309,44 @@ mod tests {
             assert_eq!(St2Gear::from_index(g.index()), Some(g));
         }
         assert_eq!(St2Gear::from_index(3), None);
+    }
+
+    /// `lerp_rising` is `lerp`, bit for bit, on nodes and weights of every kind (zeros of both
+    /// signs, equal or falling nodes, NaN and weights outside `[0, 1]`).
+    #[test]
+    fn lerp_rising_is_lerp() {
+        let values = [
+            -43.0,
+            -1.075,
+            -0.0,
+            0.0,
+            1e-300,
+            0.3,
+            1.075,
+            43.0,
+            f64::INFINITY,
+            f64::NAN,
+        ];
+        let mut weights = vec![-0.5, -0.0, 0.0, 1.0, 1.5, f64::NAN, f64::INFINITY];
+        weights.extend((1..64).map(|k| f64::from(k) / 64.0));
+        weights.extend((1..32).map(|k| (f64::from(k) * 0.7311).fract()));
+        for &y0 in &values {
+            for &y1 in &values {
+                for &t in &weights {
+                    let (a, b) = (lerp(y0, y1, t), lerp_rising(y0, y1, t));
+                    assert_eq!(a.to_bits(), b.to_bits(), "{y0} {y1} {t}");
+                }
+            }
+        }
+        // On a row's segments, at weights from every place in them.
+        let nodes: Vec<f64> = (0..=80).map(|k| -43.0 + 1.075 * f64::from(k)).collect();
+        for pair in nodes.windows(2) {
+            for k in 0..=1000 {
+                let t = f64::from(k) / 1000.0;
+                let (a, b) = (lerp(pair[0], pair[1], t), lerp_rising(pair[0], pair[1], t));
+                assert_eq!(a.to_bits(), b.to_bits(), "{pair:?} {t}");
+            }
+        }
     }
 
     /// At and around the screen's bounds (where rounding decides) and across the rows, its
