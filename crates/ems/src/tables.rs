@@ -1225,33 +1225,48 @@ pub(crate) fn mark_pareto(
         }
     }
     let key = |e: &Entry| (e.energy_j, e.fatigue_sq);
-    // `a` dominates `b` weakly: no worse in both.
+    // `a` dominates `b` weakly: no worse in both. An infeasible control (energy `+inf` or NaN)
+    // dominates no feasible one, so the neighbours need no feasibility test.
     let dominates = |a: (f64, f64), b: (f64, f64)| a.0 <= b.0 && a.1 <= b.1;
+    let none = (f64::INFINITY, f64::INFINITY);
     for base in [1, 1 + n] {
         let Some(block) = entries.get_mut(base..base + n) else {
             continue;
         };
+        // The run from the first to the last feasible control (the rest dominates nothing and
+        // is never marked).
+        let lo = block
+            .iter()
+            .position(Entry::is_feasible)
+            .unwrap_or(block.len());
+        let hi = block
+            .iter()
+            .rposition(Entry::is_feasible)
+            .map_or(lo, |k| k + 1);
+        let Some(block) = block.get_mut(lo..hi) else {
+            continue;
+        };
         scratch.clear();
+        // The neighbours outside the span are infeasible: they dominate nothing.
+        let mut previous = none;
+        let mut me = block.first().map_or(none, key);
         for j in 0..block.len() {
-            if !block[j].is_feasible() {
-                continue;
-            }
-            let me = key(&block[j]);
+            let next = block.get(j + 1).map_or(none, key);
             // An exact tie goes to the left neighbour (the lower index).
-            let left = j > 0 && block[j - 1].is_feasible() && dominates(key(&block[j - 1]), me);
-            let right = j + 1 < block.len()
-                && block[j + 1].is_feasible()
-                && dominates(key(&block[j + 1]), me)
-                && key(&block[j + 1]) != me;
-            if !(left || right) {
+            if me.0 < f64::INFINITY
+                && !dominates(previous, me)
+                && !(dominates(next, me) && next != me)
+            {
                 scratch.push((me.0, me.1, j));
             }
+            previous = me;
+            me = next;
         }
-        scratch.sort_unstable_by(|a, b| {
-            a.0.total_cmp(&b.0)
-                .then(a.1.total_cmp(&b.1))
-                .then(a.2.cmp(&b.2))
-        });
+        // The survivors are usually in energy order already (unimodal energy along the grid
+        // leaves one run); the sort is for the others.
+        if !scratch.is_sorted_by(|a, b| survivor_order(a, b).is_le()) {
+            scratch.sort_unstable_by(survivor_order);
+        }
         let mut best = f64::INFINITY;
         let start = front.len();
         for &(_, dd2, j) in scratch.iter() {
@@ -1260,7 +1275,7 @@ pub(crate) fn mark_pareto(
                 if let Some(e) = block.get_mut(j) {
                     e.pareto = true;
                     // Control indices fit in u32 (the DP caps the control count).
-                    front.push((base + j) as u32);
+                    front.push((base + lo + j) as u32);
                 }
             }
         }
@@ -1268,6 +1283,13 @@ pub(crate) fn mark_pareto(
             block_front.sort_unstable();
         }
     }
+}
+
+/// The order of [`mark_pareto`]'s survivors: energy, then squared difference, then index.
+fn survivor_order(a: &(f64, f64, usize), b: &(f64, f64, usize)) -> std::cmp::Ordering {
+    a.0.total_cmp(&b.0)
+        .then(a.1.total_cmp(&b.1))
+        .then(a.2.cmp(&b.2))
 }
 
 /// The highest wheel torque at wheel speed `w` (slice resolved at `w`): EM1 and EM2 at their
