@@ -782,7 +782,9 @@ impl<'a> PathAtSpeed<'a> {
     /// Solves `T - T_loss(T) = u` on the gear row (see
     /// [`crate::transmission`]); returns the torque and its place on the gear
     /// axis. Beyond the row the loss is the edge loss, as when clamped.
-    #[inline]
+    // Inlined: the stage tables call it once per control, and the call and its returned tuple
+    // cost about a sixth of it.
+    #[inline(always)]
     fn invert(&self, u: f64) -> (f64, (usize, f64)) {
         let (y, g) = (self.gear_axis.nodes, &self.gear_net_nm[..]);
         let n = y.len();
