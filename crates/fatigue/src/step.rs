@@ -239,14 +239,12 @@ impl StepDamage {
     #[inline(always)]
     pub fn cycle_damage(&self, torque_nm: f64) -> f64 {
         let t = torque_nm.abs();
-        if t >= self.knee_torque_nm {
-            self.upper.eval(t)
-        } else {
-            match &self.below {
-                Below::Same => self.upper.eval(t),
-                Below::Zero => 0.0,
-                Below::Law(table) => table.eval(t),
-            }
+        // Under the elementary rule the knee changes nothing: no comparison with it.
+        match &self.below {
+            Below::Same => self.upper.eval(t),
+            _ if t >= self.knee_torque_nm => self.upper.eval(t),
+            Below::Zero => 0.0,
+            Below::Law(table) => table.eval(t),
         }
     }
 
