@@ -574,6 +574,22 @@ struct SunCycle {
     over: u8,
 }
 
+/// The load cycles of the pinion's flank and root at one EM2 speed and step
+/// ([`StageBuilder::pinion_cycles`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct PinionCycles {
+    speed_rad_s: f64,
+    flank: f64,
+    root: Option<f64>,
+}
+
+impl PinionCycles {
+    /// The EM2 speed's bits (for checks that a point is at that speed).
+    pub(crate) fn speed_bits(&self) -> u64 {
+        self.speed_rad_s.to_bits()
+    }
+}
+
 /// Fills stages: one per-speed slice of the powertrain, reused from stage to stage.
 pub(crate) struct StageBuilder<'a> {
     model: &'a Speed4e,
@@ -1027,6 +1043,38 @@ impl<'a> StageBuilder<'a> {
             dt_s,
             [Stage::SUN_FLANK, Stage::SUN_ROOT],
         )
+    }
+
+    /// The load cycles of the pinion's flank and root at EM2 speed `w2` over `dt_s`: what of
+    /// [`StageBuilder::pinion_side`] does not depend on EM2's torque.
+    fn pinion_cycles(&self, w2: f64, dt_s: f64) -> PinionCycles {
+        PinionCycles {
+            speed_rad_s: w2,
+            flank: self.pinion.cycles(w2, dt_s),
+            root: self.pinion_root.map(|r| r.cycles(w2, dt_s)),
+        }
+    }
+
+    /// [`StageBuilder::pinion_side`] at EM2's torque `t2` and the speed of `cycles` (from
+    /// [`StageBuilder::pinion_cycles`]), the same bits: the increments are the cycles times one
+    /// cycle's damage ([`StepDamage::increment`]).
+    #[inline(always)]
+    fn pinion_side_at(&self, t2: f64, cycles: &PinionCycles) -> Side {
+        Side {
+            torque_nm: t2,
+            speed_rad_s: cycles.speed_rad_s,
+            pitting: cycles.flank * self.pinion.cycle_damage(t2),
+            bending: match (self.pinion_root, cycles.root) {
+                (Some(r), Some(n)) => n * r.cycle_damage(t2),
+                _ => 0.0,
+            },
+            over: self.over_bits(
+                self.pinion,
+                self.pinion_root,
+                t2,
+                [Stage::PINION_FLANK, Stage::PINION_ROOT],
+            ),
+        }
     }
 
     /// The same for the pinion at EM2's torque `t2` and speed `w2`.

@@ -15,7 +15,7 @@
 
 use lifedrive_powertrain::{Em1Side, Em2Range, Em2Screen, Infeasible, St2Gear, WheelRequest};
 
-use super::{Entry, Side, Stage, StageBuilder};
+use super::{Entry, PinionCycles, Side, Stage, StageBuilder};
 use crate::{EmsError, Shortfall};
 
 /// The per-speed state of [`StageBuilder::fill_held`] (buffers reused, no allocation after the
@@ -28,9 +28,10 @@ pub(crate) struct HeldSpeed {
     limits: (f64, f64),
     /// The EM1 grid of the speed: torque, EM1 side (or `None` if infeasible) and sun side.
     grid: Vec<(f64, Option<Em1Side>, Side)>,
-    /// Per gear (first, second): the bounds that place EM2 without solving ST2's loss row and
-    /// the pinion's side at EM2's generating limit (`None` when the gear is closed).
-    screens: [Option<(Em2Screen, Side)>; 2],
+    /// Per gear (first, second): the bounds that place EM2 without solving ST2's loss row,
+    /// the pinion's side at EM2's generating limit and its load cycles at EM2's speed (`None`
+    /// when the gear is closed).
+    screens: [Option<(Em2Screen, Side, PinionCycles)>; 2],
 }
 
 impl HeldSpeed {
@@ -105,42 +106,42 @@ impl StageBuilder<'_> {
         }
         for (g, gear) in [St2Gear::First, St2Gear::Second].into_iter().enumerate() {
             // A closed gear (EM2 over its speed) has no screen.
-            let Some((screen, at_min_pinion)) = held.screens[g] else {
+            let Some((screen, at_min_pinion, cycles)) = held.screens[g] else {
                 continue;
             };
             let base = 1 + g * n;
             let entries = out.entries.get_mut(base..base + n).unwrap_or_default();
-            for (e, (t, em1, sun)) in entries.iter_mut().zip(&held.grid) {
+            // First the operating points (EM2's torque and the battery power), then the
+            // fatigue of the feasible ones: two short loops the compiler keeps in registers.
+            let mut any = false;
+            for (e, (t, em1, _)) in entries.iter_mut().zip(&held.grid) {
                 let Some(em1) = em1 else {
                     continue;
                 };
-                // EM2's torque and speed, the battery power and the pinion's side.
                 let point = match screen.range(em1.st2_needed_nm(torque)) {
                     // `complete` would refuse it: the entry stays infeasible.
                     Em2Range::PastMax => continue,
                     Em2Range::AtMin => slice
                         .complete_at_em2_min(em1, &screen)
-                        .map(|power_w| (screen.at_min().torque_nm, power_w, at_min_pinion)),
+                        .map(|power_w| (screen.at_min().torque_nm, power_w)),
                     Em2Range::Solve => slice.complete_draw(torque, em1, &screen).map(|p| {
-                        let pinion = self.pinion_side(p.em2_torque_nm, p.em2_speed_rad_s, dt_s);
-                        (p.em2_torque_nm, p.battery_power_w, pinion)
+                        // EM2's speed is the gear's at this speed (`cycles`' and `at_min`'s).
+                        debug_assert_eq!(p.em2_speed_rad_s.to_bits(), cycles.speed_bits());
+                        (p.em2_torque_nm, p.battery_power_w)
                     }),
                 };
                 points += 1;
                 match point {
-                    Ok((em2_torque_nm, power_w, pinion)) => {
+                    Ok((em2_torque_nm, power_w)) => {
                         let energy_j = power_w * dt_s;
                         speeds[0] = em1.point.speed_rad_s;
-                        speeds[usize::from(gear.index())] = pinion.speed_rad_s;
+                        any = true;
                         non_finite |= !energy_j.is_finite();
-                        let mut entry = Entry {
-                            em1_torque_nm: *t,
-                            energy_j,
-                            em2_torque_nm,
-                            ..Entry::INFEASIBLE
-                        };
-                        non_finite |= self.assess_entry(&mut entry, *sun, pinion, scale).is_some();
-                        *e = entry;
+                        // The other fields are still `Entry::INFEASIBLE`'s; the second loop
+                        // writes the fatigue's.
+                        e.em1_torque_nm = *t;
+                        e.energy_j = energy_j;
+                        e.em2_torque_nm = em2_torque_nm;
                         feasible += 1;
                     }
                     Err(Infeasible::BatteryDischargeAboveMax { power_w, .. }) => {
@@ -148,6 +149,25 @@ impl StageBuilder<'_> {
                     }
                     Err(_) => {}
                 }
+            }
+            if !any {
+                continue;
+            }
+            speeds[usize::from(gear.index())] = at_min_pinion.speed_rad_s;
+            // The pinion's side at EM2's generating limit was computed once per speed.
+            let at_min_bits = screen.at_min().torque_nm.to_bits();
+            for (e, (_, _, sun)) in entries.iter_mut().zip(&held.grid) {
+                // A finite energy is a point of the first loop (a non-finite one goes to `fill`).
+                if !e.is_feasible() {
+                    continue;
+                }
+                let t2 = e.em2_torque_nm;
+                let pinion = if t2.to_bits() == at_min_bits {
+                    at_min_pinion
+                } else {
+                    self.pinion_side_at(t2, &cycles)
+                };
+                non_finite |= self.assess_entry(e, *sun, pinion, scale).is_some();
             }
         }
         self.operating_points += points;
@@ -198,7 +218,8 @@ impl StageBuilder<'_> {
         for (g, gear) in [St2Gear::First, St2Gear::Second].into_iter().enumerate() {
             held.screens[g] = self.slice.em2_screen(gear).map(|screen| {
                 let p = screen.at_min();
-                (screen, self.pinion_side(p.torque_nm, p.speed_rad_s, dt_s))
+                let pinion = self.pinion_side(p.torque_nm, p.speed_rad_s, dt_s);
+                (screen, pinion, self.pinion_cycles(p.speed_rad_s, dt_s))
             });
         }
         held.key = Some((w.to_bits(), dt_s.to_bits()));
