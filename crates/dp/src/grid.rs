@@ -260,6 +260,55 @@ impl SmallLocator for AnySmall {
     }
 }
 
+/// `D` categorical state axes of values `0, 1, ..., n-1` (and no other), located as
+/// [`axis_pos`] does, bit for bit: every query is a node or outside, so the cell is the node
+/// itself and the interpolation reads the next value table at it (a node's weight is exactly 1).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct IotaAxes<const D: usize> {
+    n: [usize; D],
+    stride: [usize; D],
+}
+
+impl<const D: usize> IotaAxes<D> {
+    /// The axes of `locs` if there are exactly `D`, all [`LocKind::CategoricalIota`].
+    pub(crate) fn of(locs: &[AxisLoc]) -> Option<Self> {
+        if locs.len() != D || locs.iter().any(|l| l.kind != LocKind::CategoricalIota) {
+            return None;
+        }
+        Some(Self {
+            n: std::array::from_fn(|j| locs[j].n),
+            stride: std::array::from_fn(|j| locs[j].stride),
+        })
+    }
+}
+
+impl<const D: usize> SmallLocator for IotaAxes<D> {
+    const AXES: usize = D;
+
+    #[inline(always)]
+    fn locate(&self, _locs: &[AxisLoc], _coords: &[f64], x: &[f64]) -> Result<SmallCell, Located> {
+        let Some(x) = x.get(..D) else {
+            return Err(Located::Outside(0));
+        };
+        let mut base = 0;
+        for (j, &xj) in x.iter().enumerate() {
+            // As in `axis_pos`.
+            let i = xj as i64;
+            if !(xj >= 0.0 && (i as usize) < self.n[j] && i as f64 == xj) {
+                return Err(outside_or_nan(j, xj));
+            }
+            base += i as usize * self.stride[j];
+        }
+        Ok(SmallCell {
+            base,
+            s0: 0,
+            f0: 0.0,
+            s1: 0,
+            f1: 0.0,
+        })
+    }
+}
+
 /// `D` uniform state axes (and no other), located as [`axis_pos`] does, bit for bit.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct UniformAxes<const D: usize> {
@@ -801,5 +850,48 @@ mod tests {
             );
         }
         assert!(UniformAxes::<1>::of(&locs).is_none());
+    }
+
+    #[test]
+    fn iota_locator_equals_the_general_one() {
+        let axes = [Axis::categorical("g", vec![0.0, 1.0, 2.0]).unwrap()];
+        let (coords, locs) = stage(&axes);
+        let v = [0.25, -3.0, f64::INFINITY];
+        let one = IotaAxes::<1>::of(&locs).unwrap();
+        let mut inside = 0;
+        for x in [
+            -1.0,
+            -0.0,
+            0.0,
+            0.5,
+            1.0,
+            1.0 + 1e-15,
+            2.0,
+            3.0,
+            1e300,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ] {
+            let (w, g) = (
+                locate_small(&locs, &coords, &[x]),
+                one.locate(&[], &[], &[x]),
+            );
+            match (w, g) {
+                (Ok(w), Ok(g)) => {
+                    inside += 1;
+                    assert_eq!(
+                        interp_small(&v, &w).to_bits(),
+                        interp_small(&v, &g).to_bits()
+                    );
+                }
+                (Err(w), Err(g)) => assert_eq!(w, g, "at {x}"),
+                (w, g) => panic!("at {x}: general {w:?}, iota {g:?}"),
+            }
+        }
+        assert_eq!(inside, 5);
+        assert!(UniformAxes::<1>::of(&locs).is_none());
+        let uniform = [Axis::uniform("a", 0.0, 1.0, 3).unwrap()];
+        assert!(IotaAxes::<1>::of(&stage(&uniform).1).is_none());
     }
 }

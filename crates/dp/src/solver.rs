@@ -1139,6 +1139,9 @@ pub(crate) fn dispatch<M: Model, R: StageRun<M>>(
             )
         } else if let Some(u) = grid::UniformAxes::<1>::of(t.locs) {
             interp_run(level_set, run, env, InterpNext::of(problem, t, Some(u)), t)
+        } else if let Some(c) = grid::IotaAxes::<1>::of(t.locs) {
+            // One categorical axis (the MPC's gear): the next value read at the node.
+            interp_run(level_set, run, env, InterpNext::of(problem, t, Some(c)), t)
         } else if let Some(u) = grid::UniformAxes::<2>::of(t.locs) {
             interp_run(level_set, run, env, InterpNext::of(problem, t, Some(u)), t)
         } else {

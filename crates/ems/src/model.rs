@@ -14,6 +14,8 @@ pub(crate) struct Prepared {
     cost: f64,
     /// ST2 position index of the control.
     gear: usize,
+    /// `gear` as the state axis' value (converted once per stage, not per state).
+    gear_x: f64,
     /// EM2's kinetic energy in that position, J.
     kinetic_j: f64,
     /// Change of the continuous state (accumulated model only).
@@ -25,6 +27,19 @@ pub(crate) struct Prepared {
 fn control_index(u: &[f64]) -> usize {
     // The axis holds 0.0, 1.0, ...: the cast is exact.
     u.first().map_or(usize::MAX, |&v| v as usize)
+}
+
+/// The ST2 position index of a gear-axis value: `(x as usize).min(2)` for every `x` (NaN and
+/// negatives give 0), by two compares instead of a saturating float-to-integer conversion.
+#[inline(always)]
+fn position_index(x: f64) -> usize {
+    if x >= 2.0 {
+        2
+    } else if x >= 1.0 {
+        1
+    } else {
+        0
+    }
 }
 
 /// State axis 0: the engaged ST2 position.
@@ -88,6 +103,7 @@ impl Model for Stepwise {
         *d = Prepared {
             cost: e.energy_j + self.beta * e.fatigue_sq,
             gear,
+            gear_x: gear as f64,
             kinetic_j: w.em2_kinetic_j[gear],
             ds: 0.0,
         };
@@ -118,8 +134,8 @@ impl Model for Stepwise {
         x_next: &mut [f64],
     ) -> Option<f64> {
         // The gear axis holds 0.0, 1.0, 2.0 exactly.
-        let old = (x[0] as usize).min(2);
-        x_next[0] = d.gear as f64;
+        let old = position_index(x[0]);
+        x_next[0] = d.gear_x;
         Some(
             d.cost
                 + self
@@ -156,6 +172,7 @@ impl Model for Accumulated {
         *d = Prepared {
             cost: e.energy_j,
             gear,
+            gear_x: gear as f64,
             kinetic_j: w.em2_kinetic_j[gear],
             ds: e.difference(self.measure) * self.inverse_scale,
         };
@@ -172,8 +189,8 @@ impl Model for Accumulated {
         d: &Prepared,
         x_next: &mut [f64],
     ) -> Option<f64> {
-        let old = (x[0] as usize).min(2);
-        x_next[0] = d.gear as f64;
+        let old = position_index(x[0]);
+        x_next[0] = d.gear_x;
         x_next[1] = x[1] + d.ds;
         Some(
             d.cost
@@ -181,5 +198,31 @@ impl Model for Accumulated {
                     .shift
                     .cost_j(old == d.gear, w.em2_kinetic_j[old], d.kinetic_j),
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::position_index;
+
+    #[test]
+    fn position_index_is_the_saturating_cast() {
+        for x in [
+            f64::NAN,
+            f64::NEG_INFINITY,
+            -1.0,
+            -0.0,
+            0.0,
+            0.5,
+            1.0,
+            1.999,
+            2.0,
+            2.5,
+            3.0,
+            1e300,
+            f64::INFINITY,
+        ] {
+            assert_eq!(position_index(x), (x as usize).min(2), "x = {x}");
+        }
     }
 }
