@@ -69,6 +69,9 @@ pub(crate) struct Grids {
     pub(crate) locs: Vec<AxisLoc>,
     lo: Vec<f64>,
     hi: Vec<f64>,
+    /// Stages `0..fixed` hold their grids for good: every state axis is categorical, whose
+    /// points do not depend on the stage's bounds, so a solve builds only stages not built yet.
+    fixed: usize,
 }
 
 impl Grids {
@@ -96,6 +99,9 @@ pub(crate) struct Controls<D> {
     pub(crate) data: Vec<D>,
     pub(crate) ok: Vec<bool>,
     pub(crate) feasible: Vec<u32>,
+    /// Every control axis is categorical and the table is built: categorical points ignore the
+    /// stage's bounds, so [`build_controls`] has nothing left to do.
+    fixed: bool,
 }
 
 /// Which NaN a chunk saw first.
@@ -296,6 +302,7 @@ impl<M: Model> Solver<M> {
             locs: vec![AxisLoc::default(); stages * shape.nx],
             lo: vec![0.0; shape.nx],
             hi: vec![0.0; shape.nx],
+            fixed: 0,
         };
         let ctrl_pts: usize = problem.controls.iter().map(Axis::len).sum();
         let controls = Controls {
@@ -311,6 +318,7 @@ impl<M: Model> Solver<M> {
                 .collect(),
             ok: vec![false; shape.n_controls],
             feasible: Vec::with_capacity(shape.n_controls),
+            fixed: false,
         };
         let tables_n = match problem.settings.storage {
             Storage::Full => stages,
@@ -725,7 +733,10 @@ impl<M: Model> Solver<M> {
     fn build_state_grids(&mut self, model: &M, h: usize) -> Result<(), DpError> {
         let shape = &self.shape;
         let g = &mut self.grids;
-        for k in 0..=h {
+        // Categorical points ignore the bounds (and are not checked against them).
+        let categorical = shape.continuous == 0;
+        let first = if categorical { g.fixed.min(h + 1) } else { 0 };
+        for k in first..=h {
             for (j, a) in self.problem.states.iter().enumerate() {
                 g.lo[j] = a.lo();
                 g.hi[j] = a.hi();
@@ -762,6 +773,9 @@ impl<M: Model> Solver<M> {
                 &mut g.coords[k * shape.state_pts..(k + 1) * shape.state_pts],
                 &mut g.locs[k * shape.nx..(k + 1) * shape.nx],
             );
+        }
+        if categorical {
+            g.fixed = g.fixed.max(h + 1);
         }
         Ok(())
     }
@@ -929,6 +943,9 @@ pub(crate) fn build_controls<M: Model>(
     k: usize,
     input: &M::Input,
 ) -> Result<(), DpError> {
+    if c.fixed {
+        return Ok(());
+    }
     for (j, a) in axes.iter().enumerate() {
         c.lo[j] = a.lo();
         c.hi[j] = a.hi();
@@ -983,6 +1000,7 @@ pub(crate) fn build_controls<M: Model>(
             }
         }
     }
+    c.fixed = axes.iter().all(Axis::is_categorical);
     Ok(())
 }
 
