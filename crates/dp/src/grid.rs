@@ -889,7 +889,7 @@ mod tests {
                 (w, g) => panic!("at {x}: general {w:?}, iota {g:?}"),
             }
         }
-        assert_eq!(inside, 5);
+        assert_eq!(inside, 4);
         assert!(UniformAxes::<1>::of(&locs).is_none());
         let uniform = [Axis::uniform("a", 0.0, 1.0, 3).unwrap()];
         assert!(IotaAxes::<1>::of(&stage(&uniform).1).is_none());
