@@ -150,10 +150,13 @@ impl FlankAccounting {
         pinion: f64,
         pinion_torque_nm: f64,
     ) -> f64 {
-        let opposite = (sun_torque_nm > 0.0 && pinion_torque_nm < 0.0)
-            || (sun_torque_nm < 0.0 && pinion_torque_nm > 0.0);
+        // The flanks' signs matter only to the worse-flank rule: the default never reads them.
+        let opposite = || {
+            (sun_torque_nm > 0.0 && pinion_torque_nm < 0.0)
+                || (sun_torque_nm < 0.0 && pinion_torque_nm > 0.0)
+        };
         match self {
-            Self::WorseFlank if opposite => sun * sun + pinion * pinion,
+            Self::WorseFlank if opposite() => sun * sun + pinion * pinion,
             _ => (sun - pinion) * (sun - pinion),
         }
     }
