@@ -611,87 +611,36 @@ mod tests {
         };
         let n = chain.classes();
         let start = chain.class(v0, dv);
-        let mut value = v0;
+        let mut increments = vec![0.0; out.len().saturating_sub(1)];
         match chain.path {
             MarkovPath::MostLikely => {
-                let mut s = start;
-                for (i, o) in out.iter_mut().enumerate() {
-                    if i > 0 {
-                        let row = chain.transition.get(s * n..(s + 1) * n).unwrap_or(&[]);
-                        // The first of the most probable classes (rows are distributions).
-                        let mut best = s;
-                        let mut p_best = -1.0;
-                        for (c, &p) in row.iter().enumerate() {
-                            if p > p_best {
-                                best = c;
-                                p_best = p;
-                            }
-                        }
-                        s = best;
-                        let dv = chain.mean_increment.get(s).copied().unwrap_or(0.0);
-                        value = chain.bounds.clamp(value + dv);
-                    }
-                    *o = value;
-                }
+                most_likely_increments(
+                    &chain.transition,
+                    &chain.mean_increment,
+                    n,
+                    start,
+                    &mut increments,
+                );
             }
             MarkovPath::Expected => {
-                let sparse = &mut chain.sparse.0;
+                let mut sparse = SparseRows::default();
                 sparse.ensure(&chain.transition, n);
-                let (p, q) = &mut chain.scratch.0;
-                p.clear();
-                p.resize(n, 0.0);
-                q.clear();
-                q.resize(n, 0.0);
-                if let Some(p0) = p.get_mut(start) {
-                    *p0 = 1.0;
-                }
-                // Where `p` and `q` may be nonzero (both are exactly 0 outside): the product
-                // and the expected increment visit only that range.
-                let mut p_range = start..(start + 1).min(n);
-                let mut q_range = 0..0;
-                for (i, o) in out.iter_mut().enumerate() {
-                    if i > 0 {
-                        q.get_mut(q_range.clone())
-                            .into_iter()
-                            .for_each(|q| q.fill(0.0));
-                        let (mut lo, mut hi) = (n, 0);
-                        let support = p.get(p_range.clone()).unwrap_or(&[]);
-                        for (s, &ps) in (p_range.start..).zip(support) {
-                            if ps == 0.0 {
-                                continue;
-                            }
-                            // Only the row's nonzero entries: the same sums as the
-                            // dense product (see `SparseRows`).
-                            let (columns, values) = sparse.row(s);
-                            if let (Some(&first), Some(&last)) = (columns.first(), columns.last()) {
-                                lo = lo.min(first);
-                                hi = hi.max(last + 1);
-                            }
-                            for (&c, &pc) in columns.iter().zip(values) {
-                                if let Some(qc) = q.get_mut(c) {
-                                    *qc += ps * pc;
-                                }
-                            }
-                        }
-                        std::mem::swap(p, q);
-                        q_range = p_range;
-                        p_range = lo.min(hi)..hi;
-                        let dot = |r: std::ops::Range<usize>| -> f64 {
-                            let (a, b) = (p.get(r.clone()), chain.mean_increment.get(r));
-                            a.zip(b)
-                                .map_or(0.0, |(a, b)| a.iter().zip(b).map(|(a, b)| a * b).sum())
-                        };
-                        // The terms outside the range are zeros, which change no sum but an
-                        // all-zero one's sign: then the whole sum, as the dense product.
-                        let mut expected = dot(p_range.clone());
-                        if expected == 0.0 {
-                            expected = dot(0..n);
-                        }
-                        value = chain.bounds.clamp(value + expected);
-                    }
-                    *o = value;
-                }
+                expected_increments(
+                    &sparse,
+                    &mut (Vec::new(), Vec::new()),
+                    &chain.mean_increment,
+                    n,
+                    start,
+                    &mut increments,
+                );
             }
+        }
+        let mut value = v0;
+        for (i, o) in out.iter_mut().enumerate() {
+            if let Some(dv) = i.checked_sub(1).and_then(|k| increments.get(k)) {
+                value = chain.bounds.clamp(value + dv);
+            }
+            *o = value;
         }
     }
 
