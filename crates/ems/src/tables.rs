@@ -945,8 +945,7 @@ impl<'a> StageBuilder<'a> {
             out.machine_speeds_rad_s[1],
             out.machine_speeds_rad_s[2],
         ];
-        let pinion_cycles = w2s.map(|w2| self.pinion.cycles(w2, dt_s));
-        let pinion_root_cycles = w2s.map(|w2| self.pinion_root.map(|r| r.cycles(w2, dt_s)));
+        let pinions = w2s.map(|w2| self.pinion_cycles(w2, dt_s));
         // The sun's side depends on EM1's torque alone: the first gear's, by grid index, serves
         // the second where the torque is the same bits.
         let mut suns = std::mem::take(&mut self.suns);
@@ -985,22 +984,7 @@ impl<'a> StageBuilder<'a> {
                 }
                 (None, None) => self.sun_side(t1, w1, dt_s),
             };
-            let t2 = e.em2_torque_nm;
-            let pinion = Side {
-                torque_nm: t2,
-                speed_rad_s: w2s[g],
-                pitting: pinion_cycles[g] * self.pinion.cycle_damage(t2),
-                bending: match (self.pinion_root, pinion_root_cycles[g]) {
-                    (Some(r), Some(n)) => n * r.cycle_damage(t2),
-                    _ => 0.0,
-                },
-                over: self.over_bits(
-                    self.pinion,
-                    self.pinion_root,
-                    t2,
-                    [Stage::PINION_FLANK, Stage::PINION_ROOT],
-                ),
-            };
+            let pinion = self.pinion_side_at(e.em2_torque_nm, &pinions[g]);
             if let Some(b) = self.assess_entry(e, sun, pinion, scale)
                 && bad.is_none()
             {
