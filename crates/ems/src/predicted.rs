@@ -874,6 +874,29 @@ mod tests {
         PredictorSpec::Arx(Arx::new(ArxSignal::Level, vec![1.0], 0.0, Bounds::default()).unwrap())
     }
 
+    /// Stages 1-3 of scenario `s` run at the means of consecutive `sample` speeds.
+    fn assert_stage_speeds(out: &[Stage], sample: [f64; 4], s: usize) {
+        for i in 1..4 {
+            assert_eq!(
+                out[i].speed_m_s,
+                0.5 * (sample[i - 1] + sample[i]),
+                "{s} {i}"
+            );
+        }
+    }
+
+    /// Each prediction is refused with an [`EmsError::Setting`] naming its field.
+    fn assert_refused(ems: &Ems, cases: Vec<(Prediction, &str)>) {
+        let vehicle = ems.powertrain().vehicle();
+        for (bad, field) in cases {
+            let e = StagePredictor::new(ems.builder().unwrap(), vehicle, &bad).err();
+            assert!(
+                matches!(&e, Some(EmsError::Setting { field: f, .. }) if f == field),
+                "{field}: {e:?}"
+            );
+        }
+    }
+
     /// A path scenario is the forecast moved by `z` times the offsets (the last one held), the
     /// centre one the forecast itself, with the Gauss-Hermite weights; bad paths are errors.
     #[test]
@@ -900,14 +923,7 @@ mod tests {
         for (s, &(z, _)) in nodes.iter().enumerate() {
             let mut out = vec![Stage::default(); 4];
             p.predict_scenario(5, &stages[5..=5], s, &mut out);
-            let sample = [v0, v0 + z * 0.2, v0 + z * 0.4, v0 + z * 0.4];
-            for i in 1..4 {
-                assert_eq!(
-                    out[i].speed_m_s,
-                    0.5 * (sample[i - 1] + sample[i]),
-                    "{s} {i}"
-                );
-            }
+            assert_stage_speeds(&out, [v0, v0 + z * 0.2, v0 + z * 0.4, v0 + z * 0.4], s);
             if z == 0.0 {
                 assert_eq!(out[1].entries, point[1].entries);
             }
@@ -916,17 +932,14 @@ mod tests {
         let mut again = vec![Stage::default(); 4];
         p.predict(5, &stages[5..=5], &mut again);
         assert_eq!(again[3].speed_m_s, point[3].speed_m_s);
-        for (bad, field) in [
-            (paths(vec![0.2], 4), "paths.points"),
-            (paths(vec![], 3), "paths.offset_m_s"),
-            (paths(vec![0.1, -0.2], 5), "paths.offset_m_s[1]"),
-        ] {
-            let e = StagePredictor::new(ems.builder().unwrap(), vehicle, &bad).err();
-            assert!(
-                matches!(&e, Some(EmsError::Setting { field: f, .. }) if f == field),
-                "{e:?}"
-            );
-        }
+        assert_refused(
+            &ems,
+            vec![
+                (paths(vec![0.2], 4), "paths.points"),
+                (paths(vec![], 3), "paths.offset_m_s"),
+                (paths(vec![0.1, -0.2], 5), "paths.offset_m_s[1]"),
+            ],
+        );
     }
 
     /// An empirical scenario is the forecast plus its scaled path (the last value held), with
@@ -966,13 +979,7 @@ mod tests {
                 v0 + 0.5 * path[1],
                 v0 + 0.5 * path[1],
             ];
-            for i in 1..4 {
-                assert_eq!(
-                    out[i].speed_m_s,
-                    0.5 * (sample[i - 1] + sample[i]),
-                    "{s} {i}"
-                );
-            }
+            assert_stage_speeds(&out, sample, s);
         }
         let mut bad_weight = good.clone();
         bad_weight[1].weight = 0.7;
@@ -980,19 +987,16 @@ mod tests {
         nan[0].path[1] = f64::NAN;
         let mut negative = good.clone();
         negative[0].weight = -0.25;
-        for (bad, field) in [
-            (paths(good[..1].to_vec(), 1.0), "paths.scenarios"),
-            (paths(bad_weight, 1.0), "paths.scenarios[..].weight"),
-            (paths(negative, 1.0), "paths.scenarios[0].weight"),
-            (paths(nan, 1.0), "paths.scenarios[0].path[1]"),
-            (paths(good.clone(), -1.0), "paths.scale"),
-        ] {
-            let e = StagePredictor::new(ems.builder().unwrap(), vehicle, &bad).err();
-            assert!(
-                matches!(&e, Some(EmsError::Setting { field: f, .. }) if f == field),
-                "{field}: {e:?}"
-            );
-        }
+        assert_refused(
+            &ems,
+            vec![
+                (paths(good[..1].to_vec(), 1.0), "paths.scenarios"),
+                (paths(bad_weight, 1.0), "paths.scenarios[..].weight"),
+                (paths(negative, 1.0), "paths.scenarios[0].weight"),
+                (paths(nan, 1.0), "paths.scenarios[0].path[1]"),
+                (paths(good.clone(), -1.0), "paths.scale"),
+            ],
+        );
     }
 
     /// A residual path plus the forecast clipped at 0 is the record.
